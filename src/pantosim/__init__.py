@@ -1,0 +1,24 @@
+"""pantosim: dynamic interaction of railway pantographs and overhead contact lines.
+
+Public API:
+
+- ``load_case(path, overrides=None) -> Case``: read and validate a TOML case file.
+- ``simulate(case, *, solver=None, progress=None) -> Result``: run it.
+- ``Result``: ``.dataset`` (xarray), ``.summary`` (dict of summary.json), ``.save(dir)``.
+- ``CaseError``, ``SimulationDiverged``: the errors callers should expect.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("pantosim")
+except PackageNotFoundError:  # running from a source tree without installation
+    __version__ = "0+unknown"
+
+from .case import Case, case_from_dict, load_case  # noqa: E402
+from .errors import CaseError, SimulationDiverged  # noqa: E402
+from .results import Result  # noqa: E402
+from .simulation import simulate  # noqa: E402
+
+__all__ = ["Case", "CaseError", "Result", "SimulationDiverged", "case_from_dict", "load_case",
+           "simulate", "__version__"]

@@ -1,0 +1,16 @@
+"""Catenary types. Each module builds, from its case section, a model that offers the
+solvers the same interface: sparse ``mass``/``stiffness``/``damping`` on its dynamic DOFs,
+``locate(x)`` for the contact geometry, ``surface_height(x)``, ``support_x``/``support_dofs``.
+A new catenary type is a new module registered here.
+"""
+
+from __future__ import annotations
+
+from . import rigid
+
+BUILDERS = {"rigid": rigid.build}
+
+
+def build_catenary(params):
+    """Build the model of the case's ``[catenary]`` section."""
+    return BUILDERS[params.type](params)

@@ -1,0 +1,56 @@
+"""Euler–Bernoulli beam element with cubic Hermite shape functions (two DOFs per node: w, θ).
+
+All functions are vectorised over elements or evaluation points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def shape_functions(xi: np.ndarray, h: float) -> np.ndarray:
+    """Hermite cubics at local coordinates ``xi`` ∈ [0, 1] on an element of length ``h`` (m).
+
+    Returns an array (..., 4) of weights on (w_a, θ_a, w_b, θ_b).
+    """
+    xi = np.asarray(xi, dtype=float)
+    xi2, xi3 = xi * xi, xi * xi * xi
+    return np.stack(
+        [1 - 3 * xi2 + 2 * xi3, h * (xi - 2 * xi2 + xi3), 3 * xi2 - 2 * xi3, h * (xi3 - xi2)],
+        axis=-1,
+    )
+
+
+def stiffness(bending_stiffness: float, h: float) -> np.ndarray:
+    """Element bending stiffness matrix (4×4), N/m units on w and N·m on θ."""
+    return bending_stiffness / h**3 * np.array(
+        [
+            [12, 6 * h, -12, 6 * h],
+            [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+            [-12, -6 * h, 12, -6 * h],
+            [6 * h, 2 * h * h, -6 * h, 4 * h * h],
+        ]
+    )
+
+
+def consistent_mass(mass_per_length: float, h: float) -> np.ndarray:
+    """Element consistent mass matrix (4×4)."""
+    return mass_per_length * h / 420 * np.array(
+        [
+            [156, 22 * h, 54, -13 * h],
+            [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+            [54, 13 * h, 156, -22 * h],
+            [-13 * h, -3 * h * h, -22 * h, 4 * h * h],
+        ]
+    )
+
+
+def uniform_load(q: float, h: float) -> np.ndarray:
+    """Consistent nodal loads (4,) of a uniform distributed load q (N/m, z up)."""
+    return q * h / 12 * np.array([6, h, 6, -h])
+
+
+def element_dofs(n_elements: int) -> np.ndarray:
+    """Global DOF numbers (n_elements, 4) for nodes numbered along x, DOFs [w, θ] per node."""
+    first = 2 * np.arange(n_elements)
+    return first[:, None] + np.arange(4)[None, :]

@@ -1,0 +1,129 @@
+"""The ``pantosim`` command: parses, calls the public API, prints."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__, presets
+from .case import load_case
+from .errors import CaseError, SimulationDiverged
+
+EXIT_INPUT = 2
+EXIT_DIVERGED = 3
+
+
+class _Group(click.Group):
+    """Turns the errors users cause into one clear line and an exit code, no traceback."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except CaseError as err:
+            click.echo(f"error: {err}", err=True)
+            sys.exit(EXIT_INPUT)
+        except SimulationDiverged as err:
+            click.echo(f"error: {err}", err=True)
+            sys.exit(EXIT_DIVERGED)
+
+
+@click.group(cls=_Group)
+@click.version_option(__version__, prog_name="pantosim")
+def main():
+    """Simulate railway pantographs running under an overhead contact line."""
+
+
+_case_argument = click.argument("case_file", type=click.Path(dir_okay=False, path_type=Path))
+_set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+                           help="Override a case key, e.g. --set run.speed_kmh=200 (repeatable).")
+
+
+@main.command()
+@_case_argument
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: results/<case name>).")
+@_set_option
+@click.option("--solver", type=click.Choice(["direct", "modal"]), default=None, help="Override run.solver.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def run(case_file, out_dir, overrides, solver, quiet):
+    """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics."""
+    from .simulation import simulate
+
+    case = load_case(case_file, list(overrides))
+    out_dir = out_dir or Path("results") / case_file.stem
+    result = _with_progress(lambda progress: simulate(case, solver=solver, progress=progress), quiet)
+    paths = result.save(out_dir)
+    click.echo(format_summary(result.summary))
+    click.echo(f"results written to {paths['netcdf'].parent}/")
+
+
+def _with_progress(job, quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return job(None)
+    bar = click.progressbar(length=1, label="simulating", file=sys.stderr)
+    state = {"done": 0}
+
+    def progress(done, total):
+        bar.length = total
+        bar.update(done - state["done"])
+        state["done"] = done
+
+    with bar:
+        return job(progress)
+
+
+def format_summary(summary: dict) -> str:
+    """The statistics as a plain-text table."""
+    head = f"{'pantograph':<12}{'mean':>9}{'std':>9}{'stat max':>10}{'stat min':>10}{'max':>9}{'min':>9}{'loss %':>8}"
+    lines = [summary.get("title", ""), head, "-" * len(head)]
+    for p in summary["pantographs"]:
+        lines.append(f"{p['name']:<12}{p['mean']:>9.2f}{p['std']:>9.2f}{p['stat_max']:>10.2f}"
+                     f"{p['stat_min']:>10.2f}{p['max']:>9.2f}{p['min']:>9.2f}{p['contact_loss_pct']:>8.2f}")
+    run = summary["run"]
+    lines.append(f"forces in N (filtered at the case's filter_hz); max support uplift "
+                 f"{1e3 * summary['support_uplift_max']:.3f} mm")
+    lines.append(f"{run['steps']} steps of {run['dt']:g} s, {run['simulated_time_s']:.3f} s simulated in "
+                 f"{run['wall_time_s']:.2f} s wall ({run['solver']} solver)")
+    return "\n".join(line for line in lines if line is not None)
+
+
+@main.command()
+@_case_argument
+@click.option("--count", default=10, show_default=True, type=click.IntRange(min=1), help="Number of modes.")
+@click.option("--json", "as_json", is_flag=True, help="Print {\"frequencies_hz\": [...]}.")
+@_set_option
+def modes(case_file, count, as_json, overrides):
+    """Print the catenary's natural frequencies (Hz)."""
+    from .catenary import build_catenary
+    from .modes import catenary_modes
+
+    case = load_case(case_file, list(overrides))
+    freqs, _ = catenary_modes(build_catenary(case.catenary), count=count)
+    if as_json:
+        click.echo(json.dumps({"frequencies_hz": [float(f) for f in freqs]}))
+        return
+    for i, f in enumerate(freqs, 1):
+        click.echo(f"{i:4d}  {f:12.4f} Hz")
+
+
+@main.command("presets")
+@click.argument("name", required=False)
+def presets_command(name):
+    """List the parameter sets, or show one with its citation."""
+    if name is None:
+        for kind in presets.KINDS:
+            click.echo(f"{kind}:")
+            for preset in presets.names(kind):
+                click.echo(f"  {preset}")
+        return
+    try:
+        kind, data = presets.find(name)
+    except KeyError as err:
+        raise CaseError(err.args[0], key="presets") from None
+    click.echo(f"{data.pop('name')} ({kind[:-1]})")
+    click.echo(f"citation: {data.pop('citation')}")
+    for key, value in data.items():
+        click.echo(f"  {key} = {json.dumps(value)}")

@@ -1,0 +1,108 @@
+"""Direct solver: Newmark/HHT-α on the full finite-element system.
+
+The effective matrix S = M/(βdt²) + (1+α)γ/(βdt)·C + (1+α)·K is banded and positive definite;
+it is factored once (banded Cholesky). Each step solves S against the known right-hand side
+and against the pantographs' contact vectors in one banded back-substitution (O(n) work), then
+resolves the contact active set on the small gap system (a low-rank update of S).
+This is the reference solver: plain NumPy/SciPy, with an optional per-step observer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from ..contact import resolve_active_set
+from ..errors import SimulationDiverged
+from ..integrators import Newmark
+from ..system import System, gap_vectors
+from .history import History
+
+NAME = "direct"
+
+
+def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
+    """Upper banded storage of a symmetric sparse matrix, as scipy.linalg.cholesky_banded wants."""
+    coo = sp.triu(matrix).tocoo()
+    bandwidth = int((coo.col - coo.row).max(initial=0))
+    bands = np.zeros((bandwidth + 1, matrix.shape[0]))
+    np.add.at(bands, (bandwidth + coo.row - coo.col, coo.col), coo.data)
+    return bands
+
+
+def run(
+    system: System,
+    integrator: Newmark,
+    *,
+    progress: Callable[[int], None] | None = None,
+    observer: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+) -> History:
+    """Integrate ``system`` over all its steps.
+
+    ``progress(steps_done)`` is called now and then; ``observer(step, u, v)`` after every step.
+    """
+    m, c, k = system.mass, system.damping, system.stiffness
+    alpha, dt = integrator.alpha, integrator.dt
+    beta, gamma = integrator.beta, integrator.gamma
+    a0, a1 = integrator.mass_factor, gamma / (beta * dt)
+    weight = integrator.stiffness_factor
+    effective = a0 * m + integrator.damping_factor * c + weight * k
+    factor = scipy.linalg.cholesky_banded(banded_upper(effective), lower=False)
+
+    contacts = system.contacts
+    n_c = contacts.count
+    kappa = weight * system.contact_stiffness
+    history = History.allocate(system)
+
+    u = system.initial_displacement.copy()
+    v = np.zeros_like(u)
+    a = np.zeros_like(u)
+    load = system.load + system.force_vectors(0)
+    contact_load = np.zeros_like(u)
+    active = np.ones(n_c, dtype=np.bool_)
+    multiplier, gap = np.zeros(n_c), np.zeros(n_c)
+    work = np.zeros((n_c, n_c + 1))
+    g = gap_vectors(system, 0)
+    gap[:] = g.T @ u - system.surface[0]
+    active[:] = gap > 0
+    contact_load[:] = -g @ (system.contact_stiffness * np.maximum(gap, 0.0))
+    history.record(0, u, gap, system)
+    if observer is not None:
+        observer(0, u, v)
+
+    rhs = np.zeros((len(u), 1 + n_c), order="F")  # LAPACK order: no copy per step
+    for step in range(1, system.n_steps):
+        u_pred = u + dt * v + dt * dt * (0.5 - beta) * a
+        v_pred = v + (1.0 - gamma) * dt * a
+        new_load = system.load + system.force_vectors(step) if system.forces.count else system.load
+        known = m @ (a0 * u_pred) + weight * (c @ (a1 * u_pred - v_pred)) + weight * new_load
+        if alpha != 0.0:
+            known += alpha * (c @ v + k @ u - load - contact_load)
+        g = gap_vectors(system, step)
+        rhs[:, 0] = known
+        rhs[:, 1:] = g
+        solved = scipy.linalg.cho_solve_banded((factor, False), rhs, check_finite=False)
+        u_free, z = solved[:, 0], solved[:, 1:]
+        h = g.T @ z
+        d0 = g.T @ u_free - system.surface[step]
+        if n_c and resolve_active_set(h, d0, kappa, active, multiplier, gap, work) < 0:
+            raise SimulationDiverged(system.time[step], system.train_x[step], "contact active set did not settle")
+        u_new = u_free + z @ multiplier
+        a = a0 * (u_new - u_pred)
+        v = v_pred + gamma * dt * a
+        u = u_new
+        load = new_load
+        contact_load = -g @ (system.contact_stiffness * np.where(active, gap, 0.0))
+        if not np.isfinite(gap).all() or (step % 256 == 0 and not np.isfinite(u).all()):
+            raise SimulationDiverged(system.time[step], system.train_x[step], "non-finite displacements")
+        history.record(step, u, gap, system)
+        if observer is not None:
+            observer(step, u, v)
+        if progress is not None and step % 2000 == 0:
+            progress(step)
+    if progress is not None:
+        progress(system.n_steps)
+    return history

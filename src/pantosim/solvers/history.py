@@ -1,0 +1,49 @@
+"""Time histories that every solver fills, step by step, for the results."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..system import System
+
+
+@dataclass(eq=False)
+class History:
+    """Per-step outputs. Heights in m (z up), forces in N."""
+
+    contact_force: np.ndarray  # (n_steps, n_contacts)
+    head_height: np.ndarray  # (n_steps, n_contacts)
+    wire_height: np.ndarray  # (n_steps, n_contacts) contact surface at the contact point
+    force_wire_height: np.ndarray  # (n_steps, n_forces) wire under each moving force
+    probe_displacement: np.ndarray  # (n_steps, n_probes) dynamic displacement u at probes
+    support_uplift_max: np.ndarray  # (n_supports,) max over time of u at each support
+
+    @classmethod
+    def allocate(cls, system: System) -> "History":
+        n, n_c, n_f = system.n_steps, system.contacts.count, system.forces.count
+        return cls(
+            contact_force=np.zeros((n, n_c)),
+            head_height=np.zeros((n, n_c)),
+            wire_height=np.zeros((n, n_c)),
+            force_wire_height=np.zeros((n, n_f)),
+            probe_displacement=np.zeros((n, len(system.probe_x))),
+            support_uplift_max=np.full(len(system.catenary.support_x), -np.inf),
+        )
+
+    def record(self, step: int, u: np.ndarray, gap: np.ndarray, system: System) -> None:
+        """Store step ``step`` from the full displacement vector ``u`` and the contact gaps."""
+        contacts, forces = system.contacts, system.forces
+        self.head_height[step] = u[system.heads]
+        self.wire_height[step] = u[system.heads] - gap
+        self.contact_force[step] = system.contact_stiffness * np.maximum(gap, 0.0)
+        if forces.count:
+            self.force_wire_height[step] = (forces.weights[step] * u[forces.dofs[step]]).sum(-1) + \
+                system.catenary.surface_height(forces.x[step])
+        if len(system.probe_x):
+            self.probe_displacement[step] = (system.probe_weights * u[system.probe_dofs]).sum(-1)
+        supports = system.catenary.support_dofs
+        held = supports < 0
+        uplift = np.where(held, 0.0, u[np.maximum(supports, 0)])
+        np.maximum(self.support_uplift_max, uplift, out=self.support_uplift_max)

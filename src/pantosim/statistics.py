@@ -1,0 +1,33 @@
+"""Contact-force statistics as EN 50317 / EN 50318 define them."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import butter, sosfiltfilt
+
+FILTER_ORDER = 4
+
+
+def lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
+    """Zero-phase Butterworth low-pass along axis 0 (order 4, run forward and backward)."""
+    sos = butter(FILTER_ORDER, cutoff_hz, btype="low", fs=1.0 / dt, output="sos")
+    return sosfiltfilt(sos, signal, axis=0)
+
+
+def force_statistics(raw: np.ndarray, filtered: np.ndarray) -> dict[str, float]:
+    """Statistics of one pantograph's contact force over the analysis window, N.
+
+    ``filtered`` is the low-passed force; the contact-loss percentage is counted on ``raw``
+    (the share of steps with no contact force).
+    """
+    mean = float(filtered.mean())
+    std = float(filtered.std())
+    return {
+        "mean": mean,
+        "std": std,
+        "stat_max": mean + 3 * std,
+        "stat_min": mean - 3 * std,
+        "max": float(filtered.max()),
+        "min": float(filtered.min()),
+        "contact_loss_pct": float(100.0 * np.mean(raw <= 0.0)),
+    }

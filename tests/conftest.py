@@ -1,0 +1,39 @@
+"""Shared helpers: small cases built in code, so that each test states its setting."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from pantosim import case_from_dict
+
+BAR = {"bending_stiffness": 1.7e5, "mass_per_length": 8.1}  # ocr-hu2025-1 bar
+
+
+def single_span(**catenary):
+    """One simply supported (pinned–pinned) span of the ocr-hu2025-1 bar, no gravity or damping."""
+    base = {"type": "rigid", "span": 8.0, "n_spans": 1, **BAR, "element_length": 0.1, "ends": "pinned",
+            "gravity": False, "suspension": {"mass": 0.0, "stiffness": 1e7}}
+    base.update(catenary)
+    return base
+
+
+def make_case(catenary: dict, pantographs: list[dict], run: dict, contact: dict | None = None):
+    data = {"catenary": copy.deepcopy(catenary), "pantographs": copy.deepcopy(pantographs),
+            "run": copy.deepcopy(run)}
+    if contact is not None:
+        data["contact"] = contact
+    return case_from_dict(data)
+
+
+@pytest.fixture
+def tmp_case(tmp_path):
+    """Write TOML text to a case file and return its path."""
+
+    def write(text: str, name: str = "case.toml"):
+        path = tmp_path / name
+        path.write_text(text, encoding="utf-8")
+        return path
+
+    return write
