@@ -211,10 +211,10 @@ def load_case(path: str | Path, overrides: list[str] | dict[str, Any] | None = N
 def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | None = None) -> Case:
     """Validate a case given as plain data (the parsed TOML)."""
     data = copy.deepcopy(raw)
+    _name_pantographs(data)  # first, so that overrides may address pantographs by name
     for key, value in _parse_overrides(overrides).items():
         _set_dotted(data, key, value)
     data = _resolve_presets(data)
-    _name_pantographs(data)
     try:
         case = Case.model_validate(data)
     except ValidationError as err:
@@ -238,7 +238,7 @@ def _dotted(loc: tuple) -> str:
     for part in loc:
         if isinstance(part, int):
             text += f"[{part}]"
-        elif part in ("function-after[_chain_is_complete()]",):
+        elif "[" in part or "(" in part:  # pydantic's tags for union members and validators
             continue
         else:
             text += f".{part}" if text else str(part)

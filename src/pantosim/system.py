@@ -17,6 +17,7 @@ from . import pantograph as panto
 from .case import Case
 from .catenary import build_catenary
 from .contact import resolve_active_set
+from .errors import SimulationDiverged
 
 COMPLIANCE_SAMPLES = 2000  # static-deflection samples for the working height
 
@@ -161,17 +162,23 @@ def static_equilibrium(system: System, step: int) -> np.ndarray:
     factor = splu(system.stiffness.tocsc())
     g = gap_vectors(system, step)
     rhs = np.column_stack([system.load + system.force_vectors(step), g])
-    solved = factor.solve(rhs)
+    with np.errstate(all="ignore"):  # overflow shows up as non-finite values, checked below
+        solved = factor.solve(rhs)
     u0, z = solved[:, 0], solved[:, 1:]
     count = system.contacts.count
-    h = g.T @ z
-    d0 = g.T @ u0 - system.surface[step]
+    with np.errstate(all="ignore"):
+        h = g.T @ z
+        d0 = g.T @ u0 - system.surface[step]
     active = np.ones(count, dtype=np.bool_)
     multiplier, gap = np.zeros(count), np.zeros(count)
-    if count and resolve_active_set(h, d0, system.contact_stiffness, active, multiplier, gap,
-                                    np.zeros((count, count + 1))) < 0:
-        raise RuntimeError("no consistent contact state found for the static equilibrium")
-    return u0 + z @ multiplier
+    solves = resolve_active_set(h, d0, system.contact_stiffness, active, multiplier, gap,
+                                np.zeros((count, count + 1))) if count else 1
+    with np.errstate(all="ignore"):
+        u = u0 + z @ multiplier
+    if solves < 0 or not np.isfinite(u).all():
+        raise SimulationDiverged(system.time[step], system.train_x[step],
+                                 "no finite, consistent static equilibrium with the contacts")
+    return u
 
 
 def _working_heights(case, catenary, contacts, surface, uplift, forces, force_values) -> np.ndarray:

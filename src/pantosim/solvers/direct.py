@@ -74,35 +74,40 @@ def run(
         observer(0, u, v)
 
     rhs = np.zeros((len(u), 1 + n_c), order="F")  # LAPACK order: no copy per step
-    for step in range(1, system.n_steps):
-        u_pred = u + dt * v + dt * dt * (0.5 - beta) * a
-        v_pred = v + (1.0 - gamma) * dt * a
-        new_load = system.load + system.force_vectors(step) if system.forces.count else system.load
-        known = m @ (a0 * u_pred) + weight * (c @ (a1 * u_pred - v_pred)) + weight * new_load
-        if alpha != 0.0:
-            known += alpha * (c @ v + k @ u - load - contact_load)
-        g = gap_vectors(system, step)
-        rhs[:, 0] = known
-        rhs[:, 1:] = g
-        solved = scipy.linalg.cho_solve_banded((factor, False), rhs, check_finite=False)
-        u_free, z = solved[:, 0], solved[:, 1:]
-        h = g.T @ z
-        d0 = g.T @ u_free - system.surface[step]
-        if n_c and resolve_active_set(h, d0, kappa, active, multiplier, gap, work) < 0:
-            raise SimulationDiverged(system.time[step], system.train_x[step], "contact active set did not settle")
-        u_new = u_free + z @ multiplier
-        a = a0 * (u_new - u_pred)
-        v = v_pred + gamma * dt * a
-        u = u_new
-        load = new_load
-        contact_load = -g @ (system.contact_stiffness * np.where(active, gap, 0.0))
-        if not np.isfinite(gap).all() or (step % 256 == 0 and not np.isfinite(u).all()):
-            raise SimulationDiverged(system.time[step], system.train_x[step], "non-finite displacements")
-        history.record(step, u, gap, system)
-        if observer is not None:
-            observer(step, u, v)
-        if progress is not None and step % 2000 == 0:
-            progress(step)
+    step = 0
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            for step in range(1, system.n_steps):
+                u_pred = u + dt * v + dt * dt * (0.5 - beta) * a
+                v_pred = v + (1.0 - gamma) * dt * a
+                new_load = system.load + system.force_vectors(step) if system.forces.count else system.load
+                known = m @ (a0 * u_pred) + weight * (c @ (a1 * u_pred - v_pred)) + weight * new_load
+                if alpha != 0.0:
+                    known += alpha * (c @ v + k @ u - load - contact_load)
+                g = gap_vectors(system, step)
+                rhs[:, 0] = known
+                rhs[:, 1:] = g
+                solved = scipy.linalg.cho_solve_banded((factor, False), rhs, check_finite=False)
+                u_free, z = solved[:, 0], solved[:, 1:]
+                d0 = g.T @ u_free - system.surface[step]
+                if n_c and resolve_active_set(g.T @ z, d0, kappa, active, multiplier, gap, work) < 0:
+                    raise SimulationDiverged(system.time[step], system.train_x[step],
+                                             "contact active set did not settle")
+                u_new = u_free + z @ multiplier
+                a = a0 * (u_new - u_pred)
+                v = v_pred + gamma * dt * a
+                u = u_new
+                load = new_load
+                contact_load = -g @ (system.contact_stiffness * np.maximum(gap, 0.0))
+                history.record(step, u, gap, system)
+                if observer is not None:
+                    observer(step, u, v)
+                if progress is not None and step % 2000 == 0:
+                    progress(step)
+    except FloatingPointError as err:
+        raise SimulationDiverged(system.time[step], system.train_x[step], f"floating-point {err}") from None
+    if not np.isfinite(u).all():
+        raise SimulationDiverged(system.time[-1], system.train_x[-1], "non-finite displacements")
     if progress is not None:
         progress(system.n_steps)
     return history

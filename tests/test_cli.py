@@ -1,0 +1,142 @@
+"""The command line: runs, outputs, and a clear error (exit 2, file, key, reason) for bad input."""
+
+import json
+
+import pytest
+import xarray as xr
+from click.testing import CliRunner
+
+from pantosim.cli import main
+
+VALID = """
+title = "small"
+[catenary]
+preset = "seed-ac-rigid"
+n_spans = 4
+element_length = 0.4
+
+[[pantographs]]
+preset = "DSA380"
+uplift = { static = 90.0, aero = 0.00097 }
+
+[[pantographs]]
+preset = "DSA380"
+offset = -9.0
+uplift = { static = 90.0 }
+
+[run]
+speed_kmh = 100.0
+dt = 5e-4
+skip_spans = 1
+probes = [16.0]
+"""
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_run_writes_outputs_and_prints_statistics(tmp_case, tmp_path):
+    out = tmp_path / "out"
+    result = invoke("run", tmp_case(VALID), "--out", out, "--quiet")
+    assert result.exit_code == 0, result.output
+    assert "leading" in result.output and "trailing" in result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert [p["name"] for p in summary["pantographs"]] == ["leading", "trailing"]
+    for key in ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"):
+        assert isinstance(summary["pantographs"][0][key], float)
+    assert set(summary["run"]) >= {"steps", "dt", "simulated_time_s", "wall_time_s", "solver", "version"}
+    with xr.open_dataset(out / "result.nc") as ds:
+        assert ds.contact_force.dims == ("pantograph", "time")
+        assert ds.contact_force.attrs["units"] == "N"
+        assert list(ds.probe.values) == [16.0]
+        assert ds.position.sel(pantograph="trailing")[0] == pytest.approx(0.0)
+        assert json.loads(ds.attrs["case_json"])["run"]["speed_kmh"] == 100.0
+    header = (out / "timeseries.csv").read_text().splitlines()[0]
+    assert header.startswith("time_s,position_leading_m,contact_force_leading_N")
+
+
+def test_set_overrides_a_key(tmp_case, tmp_path):
+    result = invoke("run", tmp_case(VALID), "--out", tmp_path / "o", "--quiet", "--set", "run.speed_kmh=60",
+                    "--set", "pantographs.trailing.offset=-12")
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["run"]["speed_kmh"] == 60.0
+
+
+def test_modes_json(tmp_case):
+    result = invoke("modes", tmp_case(VALID), "--count", "3", "--json")
+    assert result.exit_code == 0, result.output
+    freqs = json.loads(result.output)["frequencies_hz"]
+    assert len(freqs) == 3 and freqs == sorted(freqs) and freqs[0] > 0
+
+
+def test_presets_list_and_show():
+    listing = invoke("presets")
+    assert listing.exit_code == 0 and "DSA380" in listing.output and "seed-ac-rigid" in listing.output
+    shown = invoke("presets", "ocr-hu2025-1")
+    assert shown.exit_code == 0 and "Engineering Structures 343" in shown.output
+
+
+def replace(old, new):
+    assert old in VALID
+    return VALID.replace(old, new, 1)
+
+
+BAD = {
+    "typo": (replace("n_spans = 4", "n_span = 4"), "catenary.n_span", "unknown key"),
+    "missing": (replace("speed_kmh = 100.0", ""), "run.speed_kmh", "missing"),
+    "negative mass": (replace('preset = "DSA380"\nuplift', 'preset = "DSA380"\nmasses = [-7.0, 6.0, 5.8]\nuplift'),
+                      "pantographs[0].masses[0]", "greater than 0"),
+    "wrong type": (replace("n_spans = 4", 'n_spans = "four"'), "catenary.n_spans", "integer"),
+    "unknown preset": (replace('preset = "seed-ac-rigid"', 'preset = "nope"'), "catenary.preset", "available"),
+    "element too long": (replace("element_length = 0.4", "element_length = 9.0"), "catenary.element_length",
+                         "longer than the span"),
+    "train longer than line": (replace("offset = -9.0", "offset = -40.0"), "pantographs", "more than the line"),
+    "probe off the line": (replace("probes = [16.0]", "probes = [99.0]"), "run.probes[0]", "outside the line"),
+    "start before line": (replace("skip_spans = 1", "skip_spans = 1\nstart = 2.0"), "run.start", "before the line"),
+    "end before start": (replace("skip_spans = 1", "skip_spans = 1\nstart = 20.0\nend = 15.0"), "run.end",
+                         "must lie beyond start"),
+    "no window": (replace("skip_spans = 1", "skip_spans = 2"), "run.skip_spans", "no analysis window"),
+    "bad end condition": (replace("n_spans = 4", 'n_spans = 4\nends = "hinged"'), "catenary.ends", "free"),
+    "chain lengths": (replace('preset = "DSA380"\nuplift', 'preset = "DSA380"\ndampings = [1.0]\nuplift'),
+                      "pantographs[0]", "equal"),
+    "deviations count": (replace("n_spans = 4", "n_spans = 4\nsupport_height_deviations = [0.0, 0.0]"),
+                         "catenary.support_height_deviations", "one value per support"),
+    "duplicate names": (replace("offset = -9.0", 'offset = -9.0\nname = "leading"'), "pantographs[1].name",
+                        "used twice"),
+    "hht alpha": (replace("dt = 5e-4", 'dt = 5e-4\nintegrator = "hht"\nhht_alpha = -0.5'), "run.hht_alpha",
+                  "greater than or equal"),
+    "not toml": (VALID + "\n[run\n", None, "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_input_is_rejected_with_file_key_and_reason(name, tmp_case):
+    text, key, reason = BAD[name]
+    path = tmp_case(text)
+    result = invoke("run", path, "--quiet", "--out", path.parent / "out")
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    assert str(path) in result.output
+    if key:
+        assert f": {key}:" in result.output
+    assert reason in result.output
+    assert not (path.parent / "out").exists()  # nothing half-written
+
+
+def test_missing_file_and_bad_override(tmp_path, tmp_case):
+    missing = invoke("run", tmp_path / "absent.toml", "--quiet")
+    assert missing.exit_code == 2 and "absent.toml" in missing.output and "cannot read" in missing.output
+    bad = invoke("modes", tmp_case(VALID), "--set", "run.speed_kmh")
+    assert bad.exit_code == 2 and "--set" in bad.output
+    unknown = invoke("modes", tmp_case(VALID), "--set", "catenary.spn=3")
+    assert unknown.exit_code == 2 and "catenary.spn" in unknown.output and "unknown key" in unknown.output
+
+
+def test_diverging_run_says_when_and_where(tmp_case):
+    # an absurd uplift overflows the first step: the run must stop and say so, not write NaNs
+    result = invoke("run", tmp_case(VALID.replace("static = 90.0 }", "static = 1e305 }")), "--quiet")
+    assert result.exit_code == 3, result.output
+    assert "diverged at t =" in result.output and "x =" in result.output
+    assert "Traceback" not in result.output
