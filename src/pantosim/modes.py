@@ -4,30 +4,56 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-from scipy.sparse.linalg import eigsh
+from scipy.sparse.linalg import eigsh, splu
 
 DENSE_LIMIT = 800  # below this many DOFs a dense eigensolver is quicker and exact
+
+
+CACHE_SIZE = 8  # catenaries whose modes are kept in memory (a sweep over speed reuses them)
+FIRST_BATCH = 32
 
 
 def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | None = None):
     """Lowest modes of ``catenary``: (frequencies Hz (m,), shapes (n_dofs, m), Φᵀ M Φ = I).
 
     Give ``count`` for a fixed number of modes or ``cutoff_hz`` for every mode up to it.
-    Large models use sparse shift-invert Lanczos around zero.
+    Large models use sparse shift-invert Lanczos around zero. Results are cached in memory by
+    the catenary's parameters; treat the returned arrays as read-only.
     """
+    if (count is None) == (cutoff_hz is None):
+        raise ValueError("give either count or cutoff_hz")
+    return cached(("modes", catenary.params.model_dump_json(), count, cutoff_hz),
+                  lambda: _compute(catenary, count, cutoff_hz))
+
+
+_CACHE: dict = {}
+
+
+def cached(key, compute):
+    """``compute()``, memoised in a small least-recently-used cache under ``key``."""
+    value = _CACHE.pop(key, None)
+    if value is None:
+        value = compute()
+        while len(_CACHE) >= CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = value  # most recently used last
+    return value
+
+
+def _compute(catenary, count, cutoff_hz):
     k, m = catenary.stiffness, catenary.mass
     n = k.shape[0]
     if count is not None:
         return _lowest(k, m, min(count, n))
-    if cutoff_hz is None:
-        raise ValueError("give count or cutoff_hz")
-    wanted = min(n, 32)
+    wanted = min(n, FIRST_BATCH)
     while True:
         freqs, shapes = _lowest(k, m, wanted)
         if freqs[-1] > cutoff_hz or wanted == n:
             keep = freqs <= cutoff_hz
             return freqs[keep], shapes[:, keep]
-        wanted = min(n, 2 * wanted)
+        # beam modes crowd as √f: extrapolate the count from this batch, with a margin
+        estimate = int(1.25 * wanted * np.sqrt(cutoff_hz / max(freqs[-1], 1e-9))) + 16
+        wanted = min(n, max(estimate, 2 * wanted))
 
 
 def _lowest(k, m, count: int):
@@ -41,3 +67,32 @@ def _lowest(k, m, count: int):
         # eigsh normalises in M already; renormalise to be exact to rounding
         vectors = vectors / np.sqrt(np.einsum("ij,ij->j", vectors, m @ vectors))
     return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), vectors
+
+
+def residual_flexibility(catenary, freqs, shapes, element_dofs, fixed_loads, *, chunk: int = 256):
+    """Static flexibility of the modes left out, G = K⁻¹ − Φ Λ⁻¹ Φᵀ, where it is needed.
+
+    element_dofs: (n_el, 4) dynamic DOFs of each element (constrained ones carry weight 0 in
+    use, so their entries do not matter). Returns (blocks (n_el, 4, 4) of G on each element's
+    DOFs, columns (n_fixed, n_dofs) = G·N for the fixed load vectors ``fixed_loads``).
+    A point's residual deflection under its own force F is F·Nᵀ G_e N, exactly.
+    """
+    n = catenary.n_dofs
+    factor = splu(catenary.stiffness.tocsc())
+    scaled = shapes / (2 * np.pi * freqs) ** 2  # Φ Λ⁻¹
+    blocks = np.empty((len(element_dofs), 4, 4))
+    first_dof = element_dofs.min(axis=1)
+    last_dof = element_dofs.max(axis=1)
+    for start in range(0, n, chunk):
+        stop = min(n, start + chunk)
+        unit = np.zeros((n, stop - start))
+        unit[np.arange(start, stop), np.arange(stop - start)] = 1.0
+        inverse = factor.solve(unit)  # columns start..stop−1 of K⁻¹
+        inverse -= scaled @ shapes[start:stop].T
+        for e in np.flatnonzero((last_dof >= start) & (first_dof < stop)):
+            dofs = element_dofs[e]
+            inside = (dofs >= start) & (dofs < stop)
+            blocks[e][:, inside] = inverse[dofs][:, dofs[inside] - start]
+    columns = factor.solve(np.ascontiguousarray(fixed_loads.T)).T if len(fixed_loads) else np.zeros((0, n))
+    columns = columns - (fixed_loads @ scaled) @ shapes.T
+    return blocks, np.ascontiguousarray(columns)

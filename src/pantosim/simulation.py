@@ -24,8 +24,6 @@ def simulate(case: Case, *, solver: str | None = None,
     name = solver or case.run.solver
     module = get_solver(name)
     report = None if progress is None else (lambda done: progress(done, system.n_steps))
-    history, info = module.run(system, from_case(case.run), progress=report), {}
-    if isinstance(history, tuple):
-        history, info = history
+    history = module.run(system, from_case(case.run), progress=report)
     wall = time.perf_counter() - started
-    return make_result(system, history, solver=name, wall_time=wall, extra_run=info)
+    return make_result(system, history, solver=name, wall_time=wall, extra_run=history.info)

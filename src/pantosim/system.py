@@ -20,6 +20,7 @@ from .contact import resolve_active_set
 from .errors import SimulationDiverged
 
 COMPLIANCE_SAMPLES = 2000  # static-deflection samples for the working height
+SUPPORT_SAMPLE_S = 5e-4  # s, sampling interval of the support uplift (10 samples per 200 Hz cycle)
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +56,7 @@ class System:
     working_height: np.ndarray  # (n_contacts,) m
     forces: MovingPoints  # moving constant forces
     force_values: np.ndarray  # (n_forces,) N, upward on the wire
+    force_surface: np.ndarray  # (n_steps, n_forces) contact-surface height at rest under them, m
     contact_stiffness: float  # N/m
     probe_x: np.ndarray  # (n_probes,) m
     probe_dofs: np.ndarray  # (n_probes, 4)
@@ -72,6 +74,11 @@ class System:
     @property
     def dt(self) -> float:
         return self.case.run.dt
+
+    @property
+    def support_every(self) -> int:
+        """Steps between samples of the support uplift."""
+        return max(1, round(SUPPORT_SAMPLE_S / self.dt))
 
     def force_vectors(self, step: int) -> np.ndarray:
         """Load vector (n_dofs,) of the moving constant forces at ``step``, N."""
@@ -131,6 +138,7 @@ def build_system(case: Case) -> System:
         working_height=working_height,
         forces=forces,
         force_values=force_values,
+        force_surface=catenary.surface_height(forces.x),
         contact_stiffness=case.contact.stiffness,
         probe_x=probe_x,
         probe_dofs=probe_dofs,

@@ -65,6 +65,15 @@ class RigidCatenaryModel:
         weights = np.where(dofs >= 0, weights, 0.0)
         return np.maximum(dofs, 0), weights
 
+    @property
+    def element_dofs(self) -> np.ndarray:
+        """Dynamic DOFs (n_el, 4) of every element (constrained ones as 0, as in ``locate``)."""
+        return np.maximum(self.dynamic_index[beam.element_dofs(len(self.nodes) - 1)], 0)
+
+    def element_of(self, x: np.ndarray) -> np.ndarray:
+        """Index of the element that holds each position ``x``."""
+        return _locate(x, self.element_length, len(self.nodes) - 1)[0]
+
     def static_height(self, x: np.ndarray) -> np.ndarray:
         """Static height z0 of the bar at ``x`` under self-weight and support deviations, m."""
         full, weights = self._locate_full(x)

@@ -5,9 +5,9 @@ registered here.
 
 from __future__ import annotations
 
-from . import direct
+from . import direct, modal
 
-SOLVERS = {direct.NAME: direct}
+SOLVERS = {direct.NAME: direct, modal.NAME: modal}
 
 
 def get_solver(name: str):

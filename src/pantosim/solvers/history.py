@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,6 +19,7 @@ class History:
     force_wire_height: np.ndarray  # (n_steps, n_forces) wire under each moving force
     probe_displacement: np.ndarray  # (n_steps, n_probes) dynamic displacement u at probes
     support_uplift_max: np.ndarray  # (n_supports,) max over time of u at each support
+    info: dict = field(default_factory=dict)  # solver facts for the summary's "run" section
 
     @classmethod
     def allocate(cls, system: System) -> "History":
@@ -40,9 +41,11 @@ class History:
         self.contact_force[step] = system.contact_stiffness * np.maximum(gap, 0.0)
         if forces.count:
             self.force_wire_height[step] = (forces.weights[step] * u[forces.dofs[step]]).sum(-1) + \
-                system.catenary.surface_height(forces.x[step])
+                system.force_surface[step]
         if len(system.probe_x):
             self.probe_displacement[step] = (system.probe_weights * u[system.probe_dofs]).sum(-1)
+        if step % system.support_every:
+            return
         supports = system.catenary.support_dofs
         held = supports < 0
         uplift = np.where(held, 0.0, u[np.maximum(supports, 0)])

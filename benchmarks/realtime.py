@@ -1,0 +1,86 @@
+"""Benchmark: simulated seconds per wall second of each solver on the reference case.
+
+Reference case: two DSA380 pantographs 31 m apart, 30 spans of 8 m (seed-ac-rigid), 200 km/h,
+dt = 1e-4 s, the default mode cut-off. Each solver runs in its own fresh process (so peak
+memory is its own, and the modal kernel's compilation shows apart), several times.
+
+    python benchmarks/realtime.py [--repeats 5] [--solvers modal direct]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+CASE = Path(__file__).resolve().parent.parent / "examples" / "paper.toml"
+OVERRIDES = ["run.speed_kmh=200", "run.dt=1e-4", "catenary.n_spans=30", "catenary.span=8"]
+
+WORKER = r"""
+import json, resource, sys, time
+t0 = time.perf_counter()
+import pantosim
+from pantosim.system import build_system
+from pantosim.integrators import from_case
+from pantosim.solvers import get_solver
+import_s = time.perf_counter() - t0
+case = pantosim.load_case(sys.argv[1], json.loads(sys.argv[2]))
+solver, repeats = sys.argv[3], int(sys.argv[4])
+runs = []
+for i in range(repeats):
+    t0 = time.perf_counter()
+    system = build_system(case)
+    t1 = time.perf_counter()
+    history = get_solver(solver).run(system, from_case(case.run))
+    t2 = time.perf_counter()
+    runs.append({"assemble_s": t1 - t0, "solve_s": t2 - t1, "info": history.info,
+                 "simulated_s": float(system.time[-1]), "steps": system.n_steps})
+print(json.dumps({"import_s": import_s, "runs": runs,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def measure(solver: str, repeats: int) -> dict:
+    out = subprocess.run([sys.executable, "-c", WORKER, str(CASE), json.dumps(OVERRIDES), solver, str(repeats)],
+                         check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--solvers", nargs="+", default=["modal", "direct"])
+    args = parser.parse_args()
+    rates = {}
+    for solver in args.solvers:
+        result = measure(solver, args.repeats if solver == "modal" else max(1, args.repeats // 2))
+        runs = result["runs"]
+        sim = runs[0]["simulated_s"]
+        total = statistics.median(r["assemble_s"] + r["solve_s"] for r in runs)
+        print(f"{solver}: {runs[0]['steps']} steps, {sim:.3f} s simulated, {len(runs)} runs, "
+              f"peak RSS {result['peak_rss_mb']:.0f} MB")
+        print(f"  assemble (median)      {statistics.median(r['assemble_s'] for r in runs):8.3f} s")
+        print(f"  solve (median)         {statistics.median(r['solve_s'] for r in runs):8.3f} s")
+        if solver == "modal":
+            info = [r["info"] for r in runs]
+            loop = statistics.median(i["loop_time_s"] for i in info)
+            # later runs reuse the in-process mode cache; the first run shows the eigensolver
+            print(f"  modes kept             {info[0]['modes']:8d} (cut-off {info[0]['mode_cutoff_hz']:g} Hz,"
+                  f" highest {info[0]['highest_mode_hz']:.1f} Hz)")
+            print(f"  eigensolver, 1st run   {info[0]['modes_time_s']:8.3f} s")
+            print(f"  first kernel call      {info[0]['first_call_s']:8.3f} s (compile or cache load, excluded)")
+            print(f"  time loop (median)     {loop:8.4f} s = {1e6 * loop / runs[0]['steps']:.2f} µs/step")
+            print(f"  loop rate              {sim / loop:8.1f} simulated s per wall s")
+            rates[solver + " loop"] = sim / loop
+        print(f"  end-to-end rate        {sim / total:8.2f} simulated s per wall s (assemble + solve)")
+        rates[solver] = sim / total
+    if "modal" in rates and "direct" in rates:
+        print(f"ratio modal/direct, end to end: {rates['modal'] / rates['direct']:.1f}x; "
+              f"modal loop vs direct: {rates['modal loop'] / rates['direct']:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
