@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -44,8 +45,10 @@ print(json.dumps({"import_s": import_s, "runs": runs,
 
 
 def measure(solver: str, repeats: int) -> dict:
+    # one core: no BLAS worker threads spinning beside the time loop
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     out = subprocess.run([sys.executable, "-c", WORKER, str(CASE), json.dumps(OVERRIDES), solver, str(repeats)],
-                         check=True, capture_output=True, text=True)
+                         check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout)
 
 
@@ -53,7 +56,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--solvers", nargs="+", default=["modal", "direct"])
+    parser.add_argument("--cutoff-hz", type=float, default=None, help="override run.mode_cutoff_hz")
     args = parser.parse_args()
+    if args.cutoff_hz is not None:
+        OVERRIDES.append(f"run.mode_cutoff_hz={args.cutoff_hz}")
     rates = {}
     for solver in args.solvers:
         result = measure(solver, args.repeats if solver == "modal" else max(1, args.repeats // 2))

@@ -134,7 +134,7 @@ class Run(_Strict):
 
     speed_kmh: PositiveFloat
     dt: PositiveFloat = 1e-4  # s
-    solver: Literal["direct", "modal"] = "direct"
+    solver: Literal["direct", "modal"] = "modal"
     integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
     hht_alpha: Annotated[float, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05
     start: FiniteFloat | None = None  # m, leading pantograph's x at the first step
@@ -142,7 +142,7 @@ class Run(_Strict):
     skip_spans: Annotated[int, Field(ge=0)] = 2  # spans dropped from statistics at each end
     probes: list[FiniteFloat] = []  # m, x of displacement probes
     filter_hz: PositiveFloat = 20.0  # low-pass cut-off for statistics (EN 50317/50318)
-    mode_cutoff_hz: PositiveFloat = 400.0  # modal solver: keep catenary modes up to here
+    mode_cutoff_hz: PositiveFloat = 150.0  # modal solver: keep catenary modes up to here, Hz
 
     @property
     def speed(self) -> float:

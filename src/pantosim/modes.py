@@ -69,13 +69,12 @@ def _lowest(k, m, count: int):
     return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), vectors
 
 
-def residual_flexibility(catenary, freqs, shapes, element_dofs, fixed_loads, *, chunk: int = 256):
-    """Static flexibility of the modes left out, G = K⁻¹ − Φ Λ⁻¹ Φᵀ, where it is needed.
+def residual_blocks(catenary, freqs, shapes, element_dofs, *, chunk: int = 256) -> np.ndarray:
+    """Static flexibility of the modes left out, G = K⁻¹ − Φ Λ⁻¹ Φᵀ, on each element's DOFs.
 
     element_dofs: (n_el, 4) dynamic DOFs of each element (constrained ones carry weight 0 in
-    use, so their entries do not matter). Returns (blocks (n_el, 4, 4) of G on each element's
-    DOFs, columns (n_fixed, n_dofs) = G·N for the fixed load vectors ``fixed_loads``).
-    A point's residual deflection under its own force F is F·Nᵀ G_e N, exactly.
+    use, so their entries do not matter). Returns (n_el, 4, 4). A point's residual deflection
+    under its own force F is then F·Nᵀ G_e N, exactly.
     """
     n = catenary.n_dofs
     factor = splu(catenary.stiffness.tocsc())
@@ -87,12 +86,19 @@ def residual_flexibility(catenary, freqs, shapes, element_dofs, fixed_loads, *, 
         stop = min(n, start + chunk)
         unit = np.zeros((n, stop - start))
         unit[np.arange(start, stop), np.arange(stop - start)] = 1.0
-        inverse = factor.solve(unit)  # columns start..stop−1 of K⁻¹
-        inverse -= scaled @ shapes[start:stop].T
+        columns = factor.solve(unit) - scaled @ shapes[start:stop].T  # columns start..stop−1 of G
         for e in np.flatnonzero((last_dof >= start) & (first_dof < stop)):
             dofs = element_dofs[e]
             inside = (dofs >= start) & (dofs < stop)
-            blocks[e][:, inside] = inverse[dofs][:, dofs[inside] - start]
-    columns = factor.solve(np.ascontiguousarray(fixed_loads.T)).T if len(fixed_loads) else np.zeros((0, n))
-    columns = columns - (fixed_loads @ scaled) @ shapes.T
-    return blocks, np.ascontiguousarray(columns)
+            blocks[e][:, inside] = columns[dofs][:, dofs[inside] - start]
+    return blocks
+
+
+def residual_columns(catenary, freqs, shapes, loads: np.ndarray) -> np.ndarray:
+    """G·f for each row f of ``loads`` (n_fixed, n_dofs): the left-out modes' static deflection
+    everywhere under a unit load at a fixed point. Returns (n_fixed, n_dofs)."""
+    if len(loads) == 0:
+        return np.zeros((0, catenary.n_dofs))
+    scaled = shapes / (2 * np.pi * freqs) ** 2
+    full = splu(catenary.stiffness.tocsc()).solve(np.ascontiguousarray(loads.T)).T
+    return full - (loads @ scaled) @ shapes.T

@@ -39,13 +39,13 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     panto: (mp, cp, kp, inv_sp, load_p, heads)   (d, d)… (d,), heads (P,)
     contact: (cdofs (n, P, 4), cweights (n, P, 4), surface (n, P), cself (n, P))
     forces: (fdofs (n, F, 4), fweights (n, F, 4), fvalues (F,), fsurface (n, F), fself (n, F))
-    probes, supports: (rows (R, m) mode shapes there, residual (R, n_dofs) flexibility columns)
+    probes, supports: (rows (R, m) mode shapes there, residual (n_dofs, R) flexibility columns)
     cself/fself: residual flexibility of the left-out modes at each moving point under its own
     force (m/N); it acts quasi-statically, in series with the modes.
     state: (eta, deta, ddeta, q, dq, ddq, fprev (m,), qload_prev (d,), active (P,))
     out: (force (n, P), head (n, P), wire (n, P), fwire (n, F), probe (n, R), support_max (S,))
     work: (upred, vpred, free, fnew (m,), shapes (P + F, m), scaled (P, m), qpred, qvpred, qfree, qrhs (d,),
-           h (P, P), d0, mult, gap (P,), lcp (P, P + 1))
+           h (P, P), d0, mult, gap (P,), lcp (P, P + 1), fixed (max(R, S),))
     """
     dt, alpha, beta, gamma, a0, a1, weight, kc, support_every = coef
     inv_s, omega2, cmod = modal
@@ -56,7 +56,7 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     support_rows, support_res = supports
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active = state
     o_force, o_head, o_wire, o_fwire, o_probe, o_support = out
-    upred, vpred, free, fnew, shapes, scaled, qpred, qvpred, qfree, qrhs, h, d0, mult, gap, lcp = work
+    upred, vpred, free, fnew, shapes, scaled, qpred, qvpred, qfree, qrhs, h, d0, mult, gap, lcp, fixed = work
 
     m = eta.shape[0]
     d = q.shape[0]
@@ -65,33 +65,19 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     every = int(support_every)
     kappa = weight * kc
 
+    _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free)
     for step in range(first, last):
-        # moving constant forces: their modal load at the new step
-        for j in range(m):
-            fnew[j] = 0.0
-        for f in range(n_f):
-            _shape_row(phi, fdofs, fweights, step, f, shapes, n_p + f)
-            value = fvalues[f]
+        # moving constant forces: their modal load at this step joins the free response
+        if n_f > 0:
             for j in range(m):
-                fnew[j] += value * shapes[n_p + f, j]
-
-        # catenary modes: predictor and response without contact forces
-        if alpha == 0.0:
+                fnew[j] = 0.0
+            for f in range(n_f):
+                _shape_row(phi, fdofs, fweights, step, f, shapes, n_p + f)
+                value = fvalues[f]
+                for j in range(m):
+                    fnew[j] += value * shapes[n_p + f, j]
             for j in range(m):
-                up = eta[j] + dt * deta[j] + dt * dt * (0.5 - beta) * ddeta[j]
-                vp = deta[j] + (1.0 - gamma) * dt * ddeta[j]
-                upred[j] = up
-                vpred[j] = vp
-                free[j] = (a0 * up + weight * (cmod[j] * (a1 * up - vp) + fnew[j])) * inv_s[j]
-        else:
-            for j in range(m):
-                up = eta[j] + dt * deta[j] + dt * dt * (0.5 - beta) * ddeta[j]
-                vp = deta[j] + (1.0 - gamma) * dt * ddeta[j]
-                upred[j] = up
-                vpred[j] = vp
-                rhs = a0 * up + weight * (cmod[j] * (a1 * up - vp) + fnew[j])
-                rhs += alpha * (cmod[j] * deta[j] + omega2[j] * eta[j] - fprev[j])
-                free[j] = rhs * inv_s[j]
+                free[j] += weight * fnew[j] * inv_s[j]
 
         # pantographs (small dense blocks)
         for i in range(d):
@@ -128,26 +114,6 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
         if n_p > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
             return step
 
-        # correct, update velocities and accelerations
-        for p in range(n_p):
-            c = mult[p]
-            for j in range(m):
-                free[j] -= scaled[p, j] * c
-        for j in range(m):
-            new = free[j]
-            acc = a0 * (new - upred[j])
-            ddeta[j] = acc
-            deta[j] = vpred[j] + gamma * dt * acc
-            eta[j] = new
-        for i in range(d):
-            total = qfree[i]
-            for p in range(n_p):
-                total += inv_sp[i, heads[p]] * mult[p]
-            acc = a0 * (total - qpred[i])
-            ddq[i] = acc
-            dq[i] = qvpred[i] + gamma * dt * acc
-            q[i] = total
-
         # loads at this step, kept for HHT's α-weighting at the next
         if alpha != 0.0:
             for j in range(m):
@@ -159,6 +125,21 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
                 qload_prev[i] = load_p[i]
             for p in range(n_p):
                 qload_prev[heads[p]] -= kc * max(gap[p], 0.0)
+
+        # correct; update velocities and accelerations, and predict the next step in one pass
+        for p in range(n_p):
+            c = mult[p]
+            for j in range(m):
+                free[j] -= scaled[p, j] * c
+        _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free)
+        for i in range(d):
+            total = qfree[i]
+            for p in range(n_p):
+                total += inv_sp[i, heads[p]] * mult[p]
+            acc = a0 * (total - qpred[i])
+            ddq[i] = acc
+            dq[i] = qvpred[i] + gamma * dt * acc
+            q[i] = total
 
         # outputs
         for p in range(n_p):
@@ -172,40 +153,103 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
             for j in range(m):
                 total += shapes[n_p + f, j] * eta[j]
             o_fwire[step, f] = total + fsurface[step, f] + fself[step, f] * fvalues[f]
-        for r in range(probe_rows.shape[0]):
-            total = _residual(probe_res, r, cdofs, cweights, o_force, fdofs, fweights, fvalues, step)
-            for j in range(m):
-                total += probe_rows[r, j] * eta[j]
-            o_probe[step, r] = total
-        if step % every == 0:
-            for s in range(support_rows.shape[0]):
-                total = _residual(support_res, s, cdofs, cweights, o_force, fdofs, fweights, fvalues, step)
-                for j in range(m):
-                    total += support_rows[s, j] * eta[j]
-                if total > o_support[s]:
-                    o_support[s] = total
+        if probe_rows.shape[0] > 0:
+            _fixed_points(probe_rows, probe_res, eta, cdofs, cweights, o_force, fdofs, fweights, fvalues,
+                          step, fixed)
+            for r in range(probe_rows.shape[0]):
+                o_probe[step, r] = fixed[r]
+        if step % every == 0 and support_rows.shape[0] > 0:
+            _fixed_points(support_rows, support_res, eta, cdofs, cweights, o_force, fdofs, fweights, fvalues,
+                          step, fixed)
+            for r in range(support_rows.shape[0]):
+                if fixed[r] > o_support[r]:
+                    o_support[r] = fixed[r]
     return -1
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _residual(columns, row, cdofs, cweights, contact_force, fdofs, fweights, fvalues, step):
-    """Quasi-static deflection of the left-out modes at a fixed point under the moving forces."""
-    total = 0.0
+def _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free):
+    """Newmark predictor of the modes and their response without contact or moving forces."""
+    dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
+    for j in range(eta.shape[0]):
+        up = eta[j] + dt * deta[j] + dt * dt * (0.5 - beta) * ddeta[j]
+        vp = deta[j] + (1.0 - gamma) * dt * ddeta[j]
+        upred[j] = up
+        vpred[j] = vp
+        rhs = a0 * up + weight * cmod[j] * (a1 * up - vp)
+        if alpha != 0.0:
+            rhs += alpha * (cmod[j] * deta[j] + omega2[j] * eta[j] - fprev[j])
+        free[j] = rhs * inv_s[j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free):
+    """Take the corrected displacements in ``free`` as the step's result (Newmark update of
+    velocity and acceleration), then predict the next step as ``_predict`` does."""
+    dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
+    c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
+    if alpha == 0.0:
+        for j in range(eta.shape[0]):
+            new = free[j]
+            acc = a0 * (new - upred[j])
+            vel = vpred[j] + gamma * dt * acc
+            ddeta[j] = acc
+            deta[j] = vel
+            eta[j] = new
+            up = new + dt * vel + c_u * acc
+            vp = vel + c_v * acc
+            upred[j] = up
+            vpred[j] = vp
+            free[j] = (a0 * up + weight * cmod[j] * (a1 * up - vp)) * inv_s[j]
+    else:
+        for j in range(eta.shape[0]):
+            new = free[j]
+            acc = a0 * (new - upred[j])
+            vel = vpred[j] + gamma * dt * acc
+            ddeta[j] = acc
+            deta[j] = vel
+            eta[j] = new
+            up = new + dt * vel + c_u * acc
+            vp = vel + c_v * acc
+            upred[j] = up
+            vpred[j] = vp
+            rhs = a0 * up + weight * cmod[j] * (a1 * up - vp)
+            rhs += alpha * (cmod[j] * vel + omega2[j] * new - fprev[j])
+            free[j] = rhs * inv_s[j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _fixed_points(rows, residual, eta, cdofs, cweights, contact_force, fdofs, fweights, fvalues, step, out):
+    """Displacement at fixed points (probes, supports): modes plus the left-out modes'
+    quasi-static deflection under the moving forces. residual is (n_dofs, R), so that the
+    few DOFs under a moving point give contiguous rows."""
+    n_r = rows.shape[0]
+    m = rows.shape[1]
+    for r in range(n_r):
+        out[r] = 0.0
     for p in range(cdofs.shape[1]):
-        weighted = 0.0
+        force = contact_force[step, p]
         for l in range(4):
-            weighted += cweights[step, p, l] * columns[row, cdofs[step, p, l]]
-        total += weighted * contact_force[step, p]
+            w = cweights[step, p, l] * force
+            dof = cdofs[step, p, l]
+            for r in range(n_r):
+                out[r] += w * residual[dof, r]
     for f in range(fdofs.shape[1]):
-        weighted = 0.0
         for l in range(4):
-            weighted += fweights[step, f, l] * columns[row, fdofs[step, f, l]]
-        total += weighted * fvalues[f]
-    return total
+            w = fweights[step, f, l] * fvalues[f]
+            dof = fdofs[step, f, l]
+            for r in range(n_r):
+                out[r] += w * residual[dof, r]
+    for r in range(n_r):
+        total = 0.0
+        for j in range(m):
+            total += rows[r, j] * eta[j]
+        out[r] += total
 
 
-def allocate_work(m: int, d: int, n_p: int, n_f: int):
+def allocate_work(m: int, d: int, n_p: int, n_f: int, n_fixed: int):
     """Scratch arrays for run_steps."""
     return (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((n_p + n_f, m)), np.zeros((n_p, m)),
             np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d),
-            np.zeros((n_p, n_p)), np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.zeros((n_p, n_p + 1)))
+            np.zeros((n_p, n_p)), np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.zeros((n_p, n_p + 1)),
+            np.zeros(n_fixed))

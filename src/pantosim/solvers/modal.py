@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import SimulationDiverged
 from ..integrators import Newmark
-from ..modes import cached, catenary_modes, residual_flexibility
+from ..modes import cached, catenary_modes, residual_blocks, residual_columns
 from ..system import System
 from . import _kernel
 from .history import History
@@ -43,11 +43,12 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     unit[np.arange(len(free_supports)), supports[free_supports]] = 1.0
     blocks, support_res = cached(
         ("residual", catenary.params.model_dump_json(), cutoff),
-        lambda: residual_flexibility(catenary, freqs, phi, catenary.element_dofs, unit))
+        lambda: (residual_blocks(catenary, freqs, phi, catenary.element_dofs),
+                 residual_columns(catenary, freqs, phi, unit)))
     probe_loads = np.zeros((len(system.probe_x), catenary.n_dofs))
     for r in range(len(system.probe_x)):
         np.add.at(probe_loads[r], system.probe_dofs[r], system.probe_weights[r])
-    _, probe_res = residual_flexibility(catenary, freqs, phi, np.zeros((0, 4), dtype=np.int64), probe_loads)
+    probe_res = residual_columns(catenary, freqs, phi, probe_loads)
     omega2 = (2 * np.pi * freqs) ** 2
     cmod = np.einsum("ij,ij->j", phi, catenary.damping @ phi)
     n_c = catenary.n_dofs
@@ -66,12 +67,12 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     forces = (system.forces.dofs, system.forces.weights, system.force_values, system.force_surface,
               _self_flexibility(catenary, blocks, system.forces))
     probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, phi.shape[1])
-    probes = (probe_rows, probe_res)
-    support_arrays = (np.ascontiguousarray(phi[supports[free_supports]]), support_res)
+    probes = (probe_rows, np.ascontiguousarray(probe_res.T))
+    support_arrays = (np.ascontiguousarray(phi[supports[free_supports]]), np.ascontiguousarray(support_res.T))
     m, d, n_p = len(freqs), len(load_p), system.contacts.count
     state = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
              np.zeros(m), np.zeros(d), np.ones(n_p, dtype=np.bool_))
-    work = _kernel.allocate_work(m, d, n_p, system.forces.count)
+    work = _kernel.allocate_work(m, d, n_p, system.forces.count, max(len(system.probe_x), len(free_supports)))
     kc = system.contact_stiffness
     every = float(system.support_every)
 
@@ -85,18 +86,17 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
 
     # step 0: the static equilibrium, as a step with no inertia or damping and S = K
     static = (integrator.dt, integrator.alpha, integrator.beta, integrator.gamma, 0.0, 0.0, 1.0, kc, every)
-    advance(0, 1, static, 1.0 / omega2, np.linalg.inv(kp))
+    compile_started = time.perf_counter()
+    advance(0, 1, static, 1.0 / omega2, np.linalg.inv(kp))  # first call compiles (or loads the cache)
+    first_call_s = time.perf_counter() - compile_started
 
     weight = integrator.stiffness_factor
     a0, a1 = integrator.mass_factor, integrator.gamma / (integrator.beta * integrator.dt)
     coef = (integrator.dt, integrator.alpha, integrator.beta, integrator.gamma, a0, a1, weight, kc, every)
     inv_s = 1.0 / (a0 + integrator.damping_factor * cmod + weight * omega2)
     inv_sp = np.linalg.inv(a0 * mp + integrator.damping_factor * cp + weight * kp)
-    compile_started = time.perf_counter()
-    advance(1, min(2, system.n_steps), coef, inv_s, inv_sp)  # first call compiles (or loads the cache)
-    first_call_s = time.perf_counter() - compile_started
     loop_started = time.perf_counter()
-    for first in range(2, system.n_steps, CHUNK):
+    for first in range(1, system.n_steps, CHUNK):
         advance(first, min(first + CHUNK, system.n_steps), coef, inv_s, inv_sp)
         if progress is not None:
             progress(min(first + CHUNK, system.n_steps))

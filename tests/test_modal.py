@@ -1,0 +1,101 @@
+"""The modal solver against the direct finite-element solver, and its compiled kernel against
+the same kernel run as plain Python."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pantosim import simulate
+from conftest import BAR, make_case
+
+STATS = ("mean", "std", "max")
+TOLERANCE = {"mean": 0.001, "std": 0.005, "max": 0.01}  # the speed issue's agreement targets
+
+
+def line(span=8.0, n_spans=8, **extra):
+    return {"type": "rigid", "span": span, "n_spans": n_spans, **BAR, "element_length": 0.2, "gravity": True,
+            "rayleigh": [0.0125, 1e-4], "suspension": {"mass": 25.68, "stiffness": 3.78e7},
+            "point_masses": [{"mass": 2.84, "every": 12.0}], "wear": {"amplitude": 5e-4, "wavelength": 0.6},
+            **extra}
+
+
+def pair(spacing=15.0):
+    uplift = {"static": 90.0, "aero": 0.00097}
+    return [{"name": "leading", "preset": "DSA380", "uplift": uplift},
+            {"name": "trailing", "preset": "TSG18F", "offset": -spacing, "uplift": uplift}]
+
+
+def relative_errors(case, **modal_options):
+    direct = simulate(case, solver="direct").summary
+    modal = simulate(case, solver="modal").summary
+    return [{k: abs(m[k] - d[k]) / abs(d[k]) for k in STATS}
+            for d, m in zip(direct["pantographs"], modal["pantographs"])], direct, modal
+
+
+@pytest.mark.parametrize("speed_kmh,span,integrator", [(80, 6.0, "newmark"), (200, 10.0, "newmark"),
+                                                        (160, 8.0, "hht")])
+def test_modal_agrees_with_direct(speed_kmh, span, integrator):
+    case = make_case(line(span=span, support_height_deviations=[0.0, 1e-3] * 4 + [0.0]), pair(),
+                     {"speed_kmh": speed_kmh, "dt": 2e-4, "skip_spans": 2, "integrator": integrator,
+                      "probes": [4 * span]})
+    errors, direct, modal = relative_errors(case)
+    for per_panto in errors:
+        for key, error in per_panto.items():
+            assert error < TOLERANCE[key], (key, errors)
+    assert modal["support_uplift_max"] == pytest.approx(direct["support_uplift_max"], rel=0.02)
+    assert modal["run"]["modes"] < case.catenary.n_spans * 12  # a real truncation
+
+
+def test_moving_force_and_probe_history_agree():
+    case = make_case(line(n_spans=4), [{"name": "load", "model": "force", "uplift": {"static": 500.0}}],
+                     {"speed_kmh": 150.0, "dt": 2e-4, "skip_spans": 0, "probes": [12.0, 16.0]})
+    d = simulate(case, solver="direct").dataset
+    m = simulate(case, solver="modal").dataset
+    scale = np.abs(d.probe_displacement.values).max()
+    assert np.abs(m.probe_displacement.values - d.probe_displacement.values).max() < 0.01 * scale
+    wire = d.wire_height.values - d.wire_height.values.mean()
+    assert np.abs(m.wire_height.values - d.wire_height.values).max() < 0.01 * np.abs(wire).max()
+
+
+def test_results_converge_as_the_cutoff_rises():
+    base = line(span=6.0)
+    runs = {}
+    for cutoff in (40.0, 80.0, 160.0, 320.0):
+        case = make_case(base, pair(), {"speed_kmh": 80.0, "dt": 2e-4, "skip_spans": 2, "mode_cutoff_hz": cutoff})
+        runs[cutoff] = simulate(case, solver="modal").dataset.contact_force.values
+    reference = simulate(case, solver="direct").dataset.contact_force.values
+    errors = [np.abs(runs[c] - reference).max() for c in sorted(runs)]
+    assert all(later < earlier for earlier, later in zip(errors, errors[1:])), errors
+    assert errors[-1] < 0.2 * errors[0]
+
+
+KERNEL_CHECK = r"""
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from conftest import make_case, BAR
+from test_modal import line, pair
+from pantosim import simulate
+case = make_case(line(n_spans=4), pair(spacing=9.0), {"speed_kmh": 120.0, "dt": 5e-4, "skip_spans": 1,
+                 "probes": [10.0], "integrator": "hht"})
+ds = simulate(case, solver="modal").dataset
+print(json.dumps({"force": ds.contact_force.values.tolist(), "probe": ds.probe_displacement.values.tolist()}))
+"""
+
+
+def _kernel_run(disable_jit: bool) -> dict:
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1" if disable_jit else "0")
+    out = subprocess.run([sys.executable, "-c", KERNEL_CHECK, os.path.dirname(__file__)], env=env,
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def test_compiled_kernel_matches_pure_python_path():
+    compiled, python = _kernel_run(False), _kernel_run(True)
+    force_c, force_p = np.array(compiled["force"]), np.array(python["force"])
+    assert force_c.shape == force_p.shape and force_c.shape[1] > 100
+    assert np.abs(force_c - force_p).max() < 1e-9 * np.abs(force_p).max()
+    assert np.allclose(compiled["probe"], python["probe"], rtol=1e-9, atol=1e-15)
