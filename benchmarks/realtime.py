@@ -83,6 +83,11 @@ def main() -> None:
             rates[solver + " loop"] = sim / loop
         print(f"  end-to-end rate        {sim / total:8.2f} simulated s per wall s (assemble + solve)")
         rates[solver] = sim / total
+    if "modal" in args.solvers:
+        fresh = measure("modal", 1)
+        print(f"fresh process: import {fresh['import_s']:.2f} s, first kernel call "
+              f"{fresh['runs'][0]['info']['first_call_s']:.3f} s (numba cache), eigensolver "
+              f"{fresh['runs'][0]['info']['modes_time_s']:.2f} s")
     if "modal" in rates and "direct" in rates:
         print(f"ratio modal/direct, end to end: {rates['modal'] / rates['direct']:.1f}x; "
               f"modal loop vs direct: {rates['modal loop'] / rates['direct']:.0f}x")

@@ -44,3 +44,16 @@ def test_support_height_deviations_are_met_exactly():
     # the bar bends smoothly between them: no kink, so the height is not piecewise linear
     x = np.array([12.0])
     assert model.static_height(x)[0] != pytest.approx(0.5e-3, abs=1e-5)
+
+
+def test_random_support_heights_are_seeded():
+    def heights(seed):
+        params = RigidCatenary(type="rigid", span=8.0, n_spans=40, **BAR, gravity=False,
+                               suspension={"stiffness": 3.78e7}, support_height_std=2e-3, seed=seed)
+        model = build_catenary(params)
+        return model.static_height(model.support_x)
+
+    first, again, other = heights(1), heights(1), heights(2)
+    assert np.array_equal(first, again)
+    assert not np.allclose(first, other)
+    assert np.std(first) == pytest.approx(2e-3, rel=0.35)  # 41 samples of N(0, 2 mm)

@@ -69,6 +69,8 @@ class RigidCatenary(_Strict):
     point_masses: list[PointMasses] = []
     wear: Wear | None = None
     support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
+    support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
+    seed: int = 0  # seeds the random support heights (a study's replicates vary it)
 
     @property
     def length(self) -> float:

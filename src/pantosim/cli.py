@@ -127,3 +127,97 @@ def presets_command(name):
     click.echo(f"citation: {data.pop('citation')}")
     for key, value in data.items():
         click.echo(f"  {key} = {json.dumps(value)}")
+
+
+def _run_and_report(study, out_dir: Path, workers, scheduler, quiet: bool, with_paper: bool) -> None:
+    """Run a study, write its outputs, print the recommendation; non-zero exit on failures."""
+    import time
+
+    from .report import finish_study
+    from .study import run_study
+
+    started = time.perf_counter()
+    click.echo(f"{len(study.cases)} cases -> {out_dir}/", err=True)
+    outcome = _with_progress(lambda progress: run_study(study, out_dir, workers=workers, scheduler=scheduler,
+                                                        progress=progress), quiet)
+    finished = finish_study(outcome, with_paper=with_paper)
+    click.echo(finished["table"])
+    for note in finished["notes"]:
+        click.echo(note)
+    click.echo(f"{len(outcome.summaries)} of {len(study.cases)} cases finished ({outcome.skipped} from an "
+               f"earlier run), {len(outcome.failures)} failed; {time.perf_counter() - started:.1f} s wall")
+    click.echo(f"report: {finished['paths']['report']}")
+    if outcome.interrupted:
+        click.echo("interrupted: finished cases are kept; run the same command again to go on", err=True)
+        sys.exit(130)
+    if outcome.failures:
+        for cid, error in outcome.failures.items():
+            click.echo(f"failed {cid}: {error}", err=True)
+        sys.exit(1)
+
+
+_workers_option = click.option("--workers", type=click.IntRange(min=1), default=None,
+                               help="Local worker processes (default: one per core).")
+_scheduler_option = click.option("--scheduler", default=None, metavar="ADDRESS",
+                                 help="Run on a Dask distributed scheduler, e.g. tcp://10.0.0.5:8786.")
+
+
+@main.command()
+@click.argument("study_file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), required=True)
+@_workers_option
+@_scheduler_option
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def study(study_file, out_dir, workers, scheduler, quiet):
+    """Run a sweep of cases; writes study.csv, study.nc, figures and report.html under --out."""
+    from .study import load_study
+
+    _run_and_report(load_study(study_file), out_dir, workers, scheduler, quiet, with_paper=False)
+
+
+@main.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("results/paper"),
+              show_default=True)
+@_workers_option
+@_scheduler_option
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def paper(out_dir, workers, scheduler, quiet):
+    """Reproduce the founding paper's study (80/140/200 km/h × 6/8/10 m, two pantographs)."""
+    from importlib import resources
+
+    from .study import load_study
+
+    path = resources.files("pantosim").joinpath("data", "paper_study.toml")
+    with resources.as_file(path) as study_path:
+        study_obj = load_study(study_path)
+    _run_and_report(study_obj, out_dir, workers, scheduler, quiet, with_paper=True)
+
+
+@main.command("span")
+@_case_argument
+@click.option("--speed-kmh", type=click.FloatRange(min=0, min_open=True), required=True, help="Train speed, km/h.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Also write the curves over span and speed (span_curves.png/.svg) here.")
+@_set_option
+def span_command(case_file, speed_kmh, out_dir, overrides):
+    """Print the analytical span criteria of the case's catenary at a speed."""
+    from .span import analytical_criteria
+
+    case = load_case(case_file, list(overrides))
+    c = analytical_criteria(case, speed_kmh)
+    lines = [
+        f"span L = {c['span_m']:g} m, speed v = {speed_kmh:g} km/h",
+        f"wave speed (eq. 7, ρ as mass per length): {c['wave_speed_m_s']:.2f} m/s = {c['wave_speed_kmh']:.1f} km/h",
+        f"critical speed 2·f1·L of a simply supported span: {c['critical_speed_kmh']:.1f} km/h",
+        f"70 % of the wave speed (EN 50119 rule for flexible lines, by analogy): "
+        f"{c['speed_limit_70pct_kmh']:.1f} km/h -> {'met' if speed_kmh <= c['speed_limit_70pct_kmh'] else 'NOT met'}",
+        f"first natural frequency of a span f1 = {c['first_frequency_hz']:.3f} Hz; span-passing frequency "
+        f"v/L = {c['span_passing_frequency_hz']:.3f} Hz (ratio {c['span_passing_frequency_hz'] / c['first_frequency_hz']:.2f})",
+        f"maximum span (eq. 8, v in km/h, F_c = F0(v) = {c['contact_force_n']:.1f} N): {c['max_span_eq8_m']:.2f} m "
+        f"-> {'met' if c['span_m'] < c['max_span_eq8_m'] else 'NOT met'}",
+    ]
+    click.echo("\n".join(lines))
+    if out_dir is not None:
+        from .plots import span_curves
+
+        click.echo(f"curves: {span_curves(case, out_dir)['png']}")

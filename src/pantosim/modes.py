@@ -61,7 +61,9 @@ def _lowest(k, m, count: int):
     if n <= DENSE_LIMIT or count >= n - 1:
         values, vectors = scipy.linalg.eigh(k.toarray(), m.toarray(), subset_by_index=(0, count - 1))
     else:
-        values, vectors = eigsh(k.tocsc(), k=count, M=m.tocsc(), sigma=0.0, which="LM")
+        # a fixed start vector makes the result reproducible to the last bit (ARPACK starts at random)
+        start = np.random.default_rng(0).random(n)
+        values, vectors = eigsh(k.tocsc(), k=count, M=m.tocsc(), sigma=0.0, which="LM", v0=start)
         order = np.argsort(values)
         values, vectors = values[order], vectors[:, order]
         # eigsh normalises in M already; renormalise to be exact to rounding

@@ -173,6 +173,16 @@ def _locate(x: np.ndarray, h: float, n_el: int) -> tuple[np.ndarray, np.ndarray]
     return element, beam.shape_functions(x / h - element, h)
 
 
+def support_heights(params: RigidCatenary) -> np.ndarray:
+    """Installed height of every support, m: given deviations plus the seeded random tolerance."""
+    heights = np.zeros(params.n_spans + 1)
+    if params.support_height_deviations is not None:
+        heights += params.support_height_deviations
+    if params.support_height_std > 0:
+        heights += np.random.default_rng(params.seed).normal(0.0, params.support_height_std, len(heights))
+    return heights
+
+
 def _end_constraints(params: RigidCatenary, n_full: int) -> np.ndarray:
     fixed = []
     for node_w, condition in zip((0, n_full - 2), params.end_conditions):
@@ -190,8 +200,7 @@ def _static_profile(params, stiffness, mass, h, n_el, support_w, lumped_x, lumpe
     held = np.zeros(n_full, dtype=bool)
     held[support_w] = True
     held[_end_constraints(params, n_full)] = True
-    if params.support_height_deviations is not None:
-        prescribed[support_w] = params.support_height_deviations
+    prescribed[support_w] = support_heights(params)
 
     load = np.zeros(n_full)
     if params.gravity:

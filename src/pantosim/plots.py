@@ -1,0 +1,150 @@
+"""Figures of a study (matplotlib is imported here only). Each is saved as PNG and SVG."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from . import span as span_design  # noqa: E402
+from ._atomic import write_atomic  # noqa: E402
+
+
+def save(fig, out_dir: Path, name: str) -> dict[str, Path]:
+    """Write ``fig`` as name.png and name.svg, atomically; close it."""
+    paths = {}
+    for ext in ("png", "svg"):
+        path = out_dir / f"{name}.{ext}"
+        write_atomic(path, lambda tmp, ext=ext: fig.savefig(tmp, format=ext, dpi=110, bbox_inches="tight"))
+        paths[ext] = path
+    plt.close(fig)
+    return paths
+
+
+def _label(axes: dict) -> str:
+    return ", ".join(f"{k.split('.')[-1]} = {v:g}" if isinstance(v, (int, float)) else f"{k} = {v}"
+                     for k, v in axes.items()) or "base case"
+
+
+def window_forces(case_dir: Path, window: tuple[float, float]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per pantograph: (x, filtered force) inside the analysis window, from a case's result.nc."""
+    with xr.open_dataset(case_dir / "result.nc") as ds:
+        forces = {}
+        for name in ds.pantograph.values:
+            x = ds.position.sel(pantograph=name).values
+            f = ds.contact_force_filtered.sel(pantograph=name).values
+            inside = (x >= window[0]) & (x <= window[1])
+            forces[str(name)] = (x[inside], f[inside])
+    return forces
+
+
+def histories(cases: list, out_dir: Path) -> dict[str, Path]:
+    """Contact-force histories per case, every pantograph (the founding paper's Fig. 7)."""
+    n = len(cases)
+    cols = min(3, n)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.0 * rows), squeeze=False, sharey=True,
+                             layout="constrained")
+    for ax, (item, forces) in zip(axes.flat, cases):
+        for name, (x, f) in forces.items():
+            ax.plot(x, f, lw=0.8, label=name)
+        ax.set_title(_label(item.axes), fontsize=9)
+        ax.set_xlabel("contact point x (m)")
+        ax.grid(alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("contact force (N)")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle("Contact force (filtered) over the analysis window")
+    return save(fig, out_dir, "histories")
+
+
+def box_plots(cases: list, out_dir: Path) -> dict[str, Path]:
+    """Box plots of the filtered contact force per case, one panel per pantograph (Fig. 8)."""
+    names = list(cases[0][1]) if cases else []
+    fig, axes = plt.subplots(1, len(names), figsize=(max(5.0, 0.55 * len(cases)) * len(names), 4),
+                             squeeze=False, sharey=True, layout="constrained")
+    labels = ["\n".join(f"{v:g}" if isinstance(v, (int, float)) else str(v) for v in item.axes.values())
+              for item, _ in cases]
+    keys = " / ".join(k.split(".")[-1] for k in cases[0][0].axes) if cases else ""
+    for ax, name in zip(axes[0], names):
+        ax.boxplot([forces[name][1] for _, forces in cases], showfliers=False)
+        ax.set_xticks(range(1, len(cases) + 1), labels, fontsize=8)
+        ax.set_xlabel(keys)
+        ax.set_title(name)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0, 0].set_ylabel("contact force (N)")
+    return save(fig, out_dir, "boxplots")
+
+
+def quality_map(rows: list[dict], limit: float, out_dir: Path) -> dict[str, Path] | None:
+    """σ/Fm (worst pantograph) over speed × span, with the quality limit drawn."""
+    key_v, key_l = span_design.SPEED_KEY, span_design.SPAN_KEY
+    if not rows or key_v not in rows[0] or key_l not in rows[0]:
+        return None
+    speeds = sorted({float(r[key_v]) for r in rows})
+    spans = sorted({float(r[key_l]) for r in rows})
+    ratio = np.full((len(spans), len(speeds)), np.nan)
+    for r in rows:
+        i, j = spans.index(float(r[key_l])), speeds.index(float(r[key_v]))
+        ratio[i, j] = np.fmax(ratio[i, j], r["std"] / r["mean"])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    mesh = ax.pcolormesh(_edges(speeds), _edges(spans), ratio, cmap="viridis", shading="flat")
+    fig.colorbar(mesh, ax=ax, label="σ / Fm (worst pantograph)")
+    for i, s in enumerate(spans):
+        for j, v in enumerate(speeds):
+            ax.text(v, s, f"{ratio[i, j]:.3f}", ha="center", va="center", fontsize=8,
+                    color="red" if ratio[i, j] > limit else "white")
+    if len(speeds) > 1 and len(spans) > 1 and np.nanmin(ratio) < limit < np.nanmax(ratio):
+        contour = ax.contour(speeds, spans, ratio, levels=[limit], colors="red", linewidths=2)
+        ax.clabel(contour, fmt=f"σ/Fm = {limit:g}")
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel("span (m)")
+    ax.set_title(f"Quality: σ/Fm, limit {limit:g} (red numbers exceed it)")
+    return save(fig, out_dir, "quality_map")
+
+
+def _edges(values: list[float]) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    if len(v) == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def span_curves(case, out_dir: Path) -> dict[str, Path]:
+    """Wave speed over span (the paper's Fig. 5) and eq. 8's maximum span over speed (Fig. 6)."""
+    cat = case.catenary
+    spans = np.linspace(4.0, 14.0, 101)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    for share in (0.8, 1.0, 1.2):
+        mu = cat.mass_per_length * share
+        v = [3.6 * span_design.wave_speed(cat.bending_stiffness, mu, s) for s in spans]
+        ax1.plot(spans, v, label=f"ρA = {mu:.2f} kg/m")
+    ax1.plot(spans, [span_design.WAVE_SPEED_SHARE * 3.6 * span_design.wave_speed(
+        cat.bending_stiffness, cat.mass_per_length, s) for s in spans], "k--", label="70 % of wave speed")
+    ax1.set_xlabel("span L (m)")
+    ax1.set_ylabel("wave speed (km/h)")
+    ax1.set_title("Eq. 7 (ρ as mass per length)")
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    speeds = np.linspace(40.0, 300.0, 131)
+    uplift = case.pantographs[0].uplift
+    ax2.plot(speeds, [span_design.max_span_eq8(uplift.force(v), cat.bending_stiffness, cat.mass_per_length, v)
+                      for v in speeds], label="eq. 8 (v in km/h)")
+    ax2.plot(speeds, [span_design.critical_span(v, cat.bending_stiffness, cat.mass_per_length) for v in speeds],
+             label="span whose wave speed is v / 0.7")
+    ax2.set_xlabel("speed (km/h)")
+    ax2.set_ylabel("maximum span (m)")
+    ax2.set_ylim(0, 40)
+    ax2.set_title("Maximum span over speed")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    return save(fig, out_dir, "span_curves")

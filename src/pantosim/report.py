@@ -1,0 +1,128 @@
+"""The study report: one self-contained HTML page (figures embedded), readable offline."""
+
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+from ._atomic import write_text_atomic
+from .study import STAT_KEYS
+
+STYLE = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #bbb;padding:3px 8px;
+text-align:right}th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}
+.fail{color:#b00}.note{background:#f6f6f6;padding:0.6em 1em;border-left:4px solid #888}"""
+
+
+def _image(path: Path, alt: str) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></figure>'
+
+
+def _table(rows: list[dict], columns: list[str]) -> str:
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = []
+    for row in rows:
+        cells = []
+        for c in columns:
+            value = row.get(c, "")
+            cells.append(f"<td>{value:.2f}</td>" if isinstance(value, float) else f"<td>{html.escape(str(value))}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><tr>{head}</tr>{''.join(body)}</table>"
+
+
+def write_report(path: Path, *, title: str, rows: list[dict], axes: list[str], figures: dict[str, Path],
+                 recommendation_html: str, notes: list[str], failures: dict[str, str]) -> Path:
+    """Write report.html with the figures (PNG, base64), the statistics table and the verdict."""
+    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+             f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>"]
+    for note in notes:
+        parts.append(f"<p class='note'>{html.escape(note)}</p>")
+    parts.append("<h2>Span recommendation</h2>" + recommendation_html)
+    parts.append("<h2>Statistics</h2><p>Contact force filtered at 20 Hz over the analysis window; "
+                 "forces in N, contact loss in %.</p>")
+    parts.append(_table(rows, [*axes, "replicate", "pantograph", *STAT_KEYS]))
+    if failures:
+        parts.append("<h2 class='fail'>Failed cases</h2><ul>" + "".join(
+            f"<li><code>{html.escape(cid)}</code>: {html.escape(err)}</li>" for cid, err in failures.items()) + "</ul>")
+    parts.append("<h2>Figures</h2>")
+    for name, png in figures.items():
+        parts.append(f"<h3>{html.escape(name)}</h3>" + _image(png, name))
+    parts.append("</body></html>")
+    write_text_atomic(path, "\n".join(parts))
+    return path
+
+
+# the founding paper's conclusion (section 5), by speed band
+PAPER_BANDS = [(0.0, 80.0, [8.0, 10.0], "8 or 10 m below 80 km/h"),
+               (80.0, 140.0, [6.0, 8.0], "6 or 8 m for 80–140 km/h")]
+
+
+def paper_verdict(speed_kmh: float) -> str:
+    """What the founding paper recommends at ``speed_kmh`` (both bands at their shared 80 km/h)."""
+    said = [text for low, high, _, text in PAPER_BANDS if low <= speed_kmh <= high]
+    return "; ".join(said) if said else "no recommendation in the paper"
+
+
+def recommendation_rows(recommendation: dict, *, with_paper: bool) -> list[dict]:
+    rows = []
+    for speed, verdict in recommendation.items():
+        row = {"speed (km/h)": f"{speed:g}",
+               "spans meeting all criteria (m)": ", ".join(f"{s:g}" for s in verdict["acceptable_spans"]) or "none",
+               "longest (m)": "none" if verdict["longest_span"] is None else f"{verdict['longest_span']:g}",
+               "failed criteria": "; ".join(f"{s:g} m: {', '.join(c)}" for s, c in verdict["failed_criteria"].items())}
+        if with_paper:
+            row["founding paper"] = paper_verdict(speed)
+        rows.append(row)
+    return rows
+
+
+def format_rows(rows: list[dict]) -> str:
+    """Plain-text table of string-valued rows."""
+    if not rows:
+        return ""
+    columns = list(rows[0])
+    widths = [max(len(c), *(len(r[c]) for r in rows)) for c in columns]
+    line = "  ".join(c.ljust(w) for c, w in zip(columns, widths))
+    return "\n".join([line, "-" * len(line)] + ["  ".join(r[c].ljust(w) for c, w in zip(columns, widths))
+                                                for r in rows])
+
+
+def finish_study(outcome, *, with_paper: bool = False) -> dict:
+    """Write tables, figures and report.html of a finished (or partly finished) study."""
+    from . import plots
+    from .span import recommend
+    from .study import table_rows, write_tables
+
+    out = outcome.out_dir
+    paths = write_tables(outcome)
+    rows = table_rows(outcome)
+    study = outcome.study
+    figures: dict[str, Path] = {}
+    finished = [item for item in study.cases if item.case_id in outcome.summaries]
+    if finished:
+        forces = [(item, plots.window_forces(out / "cases" / item.case_id, item.case.window)) for item in finished]
+        figures["Contact-force histories"] = plots.histories(forces, out)["png"]
+        figures["Box plots"] = plots.box_plots(forces, out)["png"]
+        quality = plots.quality_map(rows, study.spec.criteria.max_std_ratio, out)
+        if quality:
+            figures["σ/Fm over speed and span"] = quality["png"]
+    figures["Analytical span curves (eqs. 7 and 8)"] = plots.span_curves(study.cases[0].case, out)["png"]
+
+    notes = []
+    try:
+        recommendation = recommend(rows, study.spec.criteria)
+    except ValueError as err:
+        recommendation, notes = {}, [str(err)]
+    table = recommendation_rows(recommendation, with_paper=with_paper)
+    criteria = study.spec.criteria
+    notes.append(f"Criteria: σ ≤ {criteria.max_std_ratio:g}·Fm, Fm − 3σ > {criteria.min_stat_min:g} N, "
+                 f"Fm + 3σ ≤ {criteria.max_stat_max:g} N, contact loss ≤ {criteria.max_contact_loss_pct:g} % "
+                 "(EN 50367 / TSI ENE, AC).")
+    html_table = _table(table, list(table[0])) if table else "<p>No recommendation.</p>"
+    paths["report"] = write_report(out / "report.html", title=study.spec.title or "pantosim study", rows=rows,
+                                   axes=study.axes, figures=figures, recommendation_html=html_table,
+                                   notes=notes, failures=outcome.failures)
+    paths.update({name: p for name, p in figures.items()})
+    return {"paths": paths, "recommendation": recommendation, "table": format_rows(table), "notes": notes}

@@ -1,0 +1,90 @@
+"""Span design: the founding paper's analytical criteria and the simulation-based recommendation.
+
+Conventions (the paper is loose here, see README):
+- Eq. 7, v_u = (π/L)·√(EI/ρ): ρ is read as mass per unit length (kg/m), the only reading that
+  gives a speed. It equals the critical speed 2·f1·L of a simply supported span.
+- Eq. 8, L² < 768·0.12·F_c·EI / (4π²·ρ·v²): dimensionally inconsistent as printed; it gives
+  spans of the size the paper discusses only with v in km/h, F_c in N, EI in N·m² and ρ in kg/m,
+  so that is the convention implemented (with v in m/s it allows spans about 3.6× longer).
+- The 70 % rule (operating speed ≤ 0.7 × wave speed) is EN 50119's rule for flexible lines,
+  applied here by analogy; it is reported as a guide, not as a criterion of the rigid catenary.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+
+WAVE_SPEED_SHARE = 0.7  # EN 50119: speed ≤ 70 % of the wave speed (flexible lines)
+SPEED_KEY = "run.speed_kmh"
+SPAN_KEY = "catenary.span"
+
+
+def wave_speed(bending_stiffness: float, mass_per_length: float, span: float) -> float:
+    """Paper eq. 7 with ρ as mass per length: v = (π/L)·√(EI/ρA), m/s."""
+    return math.pi / span * math.sqrt(bending_stiffness / mass_per_length)
+
+
+def first_frequency(bending_stiffness: float, mass_per_length: float, span: float) -> float:
+    """First natural frequency of a simply supported span, f1 = (π/2L²)·√(EI/ρA), Hz."""
+    return math.pi / (2 * span**2) * math.sqrt(bending_stiffness / mass_per_length)
+
+
+def span_passing_frequency(speed_kmh: float, span: float) -> float:
+    """Frequency at which a pantograph passes supports, v/L, Hz."""
+    return speed_kmh / 3.6 / span
+
+
+def max_span_eq8(contact_force: float, bending_stiffness: float, mass_per_length: float,
+                 speed_kmh: float) -> float:
+    """Paper eq. 8, L < √(768·0.12·F_c·EI / (4π²·ρA·v²)) with v in km/h, m."""
+    return math.sqrt(768 * 0.12 * contact_force * bending_stiffness
+                     / (4 * math.pi**2 * mass_per_length * speed_kmh**2))
+
+
+def analytical_criteria(case, speed_kmh: float) -> dict:
+    """The analytical span figures of ``case``'s catenary at ``speed_kmh``."""
+    cat = case.catenary
+    ei, mu, span = cat.bending_stiffness, cat.mass_per_length, cat.span
+    v_wave = wave_speed(ei, mu, span)
+    uplift = case.pantographs[0].uplift.force(speed_kmh)
+    return {
+        "span_m": span,
+        "speed_kmh": speed_kmh,
+        "wave_speed_m_s": v_wave,
+        "wave_speed_kmh": 3.6 * v_wave,
+        "critical_speed_kmh": 3.6 * 2 * first_frequency(ei, mu, span) * span,
+        "speed_limit_70pct_kmh": WAVE_SPEED_SHARE * 3.6 * v_wave,
+        "first_frequency_hz": first_frequency(ei, mu, span),
+        "span_passing_frequency_hz": span_passing_frequency(speed_kmh, span),
+        "contact_force_n": uplift,
+        "max_span_eq8_m": max_span_eq8(uplift, ei, mu, speed_kmh),
+    }
+
+
+def recommend(rows: list[dict], criteria) -> dict[float, dict]:
+    """For each speed of a study, the spans whose every pantograph and replicate meets the
+    criteria, and the longest of them (None if no span does). ``rows`` as in study.csv."""
+    verdicts: dict[float, dict[float, dict]] = defaultdict(dict)
+    for row in rows:
+        if SPEED_KEY not in row or SPAN_KEY not in row:
+            raise ValueError(f"a span recommendation needs the sweep axes {SPEED_KEY} and {SPAN_KEY}")
+        checks = criteria.check(row)
+        entry = verdicts[float(row[SPEED_KEY])].setdefault(float(row[SPAN_KEY]), {"ok": True, "failed": set()})
+        entry["ok"] &= all(checks.values())
+        entry["failed"] |= {name for name, passed in checks.items() if not passed}
+    result = {}
+    for speed in sorted(verdicts):
+        spans = verdicts[speed]
+        acceptable = sorted(s for s, v in spans.items() if v["ok"])
+        result[speed] = {
+            "acceptable_spans": acceptable,
+            "longest_span": max(acceptable) if acceptable else None,
+            "failed_criteria": {s: sorted(v["failed"]) for s, v in sorted(spans.items()) if not v["ok"]},
+        }
+    return result
+
+
+def critical_span(speed_kmh: float, bending_stiffness: float, mass_per_length: float) -> float:
+    """Longest span whose wave speed keeps ``speed_kmh`` within the 70 % rule, m."""
+    return WAVE_SPEED_SHARE * math.pi * math.sqrt(bending_stiffness / mass_per_length) / (speed_kmh / 3.6)

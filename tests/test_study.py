@@ -1,0 +1,197 @@
+"""Studies: sweeps, executors (local processes, Dask LocalCluster), nothing lost."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import xarray as xr
+
+from pantosim.study import load_study, run_study, study_from_dict, write_tables
+
+BASE = """
+[catenary]
+preset = "seed-ac-rigid"
+n_spans = 5
+element_length = 0.5
+
+[[pantographs]]
+preset = "DSA380"
+uplift = { static = 90.0, aero = 0.00097 }
+
+[[pantographs]]
+preset = "DSA380"
+offset = -10.0
+uplift = { static = 90.0, aero = 0.00097 }
+
+[run]
+speed_kmh = 100.0
+dt = 1e-3
+skip_spans = 1
+mode_cutoff_hz = 60.0
+"""
+
+STUDY = """
+title = "small"
+base = "base.toml"
+mode = "grid"
+[sweep]
+"run.speed_kmh" = [60, 120]
+"catenary.span" = [6.0, 8.0]
+"""
+
+
+@pytest.fixture
+def study_file(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE)
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY)
+    return path
+
+
+def statistics(outcome):
+    return {cid: [(p["name"], p["mean"], p["std"], p["max"]) for p in s["pantographs"]]
+            for cid, s in outcome.summaries.items()}
+
+
+def test_grid_runs_writes_tables_and_rerun_skips(study_file, tmp_path):
+    study = load_study(study_file)
+    assert len(study.cases) == 4 and len({c.case_id for c in study.cases}) == 4
+    out = tmp_path / "out"
+    first = run_study(study, out, workers=2)
+    assert not first.failures and len(first.summaries) == 4 and first.skipped == 0
+    for item in study.cases:
+        assert (out / "cases" / item.case_id / "summary.json").exists()
+        assert (out / "cases" / item.case_id / "result.nc").exists()
+    paths = write_tables(first)
+    header = paths["csv"].read_text().splitlines()[0].split(",")
+    assert header[:2] == ["run.speed_kmh", "catenary.span"] and "pantograph" in header and "std" in header
+    assert len(paths["csv"].read_text().splitlines()) == 1 + 4 * 2
+    with xr.open_dataset(paths["netcdf"]) as ds:
+        assert ds["std"].dims == ("run.speed_kmh", "catenary.span", "replicate", "pantograph")
+        assert ds["mean"].attrs["units"] == "N"
+
+    second = run_study(study, out, workers=2)
+    assert second.skipped == 4 and statistics(second) == statistics(first)
+
+    changed = study_file.read_text().replace("[60, 120]", "[60, 130]")
+    study_file.write_text(changed)
+    third = run_study(load_study(study_file), out, workers=1)
+    assert third.skipped == 2 and len(third.summaries) == 4  # only the changed cases ran
+
+
+def test_zip_mode_and_replicates(tmp_path):
+    raw = {"base": _base_dict(), "mode": "zip", "replicates": 2,
+           "sweep": {"run.speed_kmh": [60, 90], "catenary.span": [6.0, 8.0]}}
+    raw["base"]["catenary"]["support_height_std"] = 1e-3
+    study = study_from_dict(raw)
+    assert [(c.axes["run.speed_kmh"], c.replicate) for c in study.cases] == [(60, 0), (60, 1), (90, 0), (90, 1)]
+    assert len({c.case_id for c in study.cases}) == 4  # replicates differ by their seed
+    outcome = run_study(study, tmp_path / "zip", workers=2)
+    paths = write_tables(outcome)
+    with xr.open_dataset(paths["netcdf"]) as ds:
+        assert ds["std"].dims == ("point", "replicate", "pantograph")
+        assert list(ds["catenary.span"].values) == [6.0, 8.0]
+        assert ds["std"].sel(point=0, replicate=0, pantograph="leading") != ds["std"].sel(
+            point=0, replicate=1, pantograph="leading")
+
+
+def _base_dict():
+    import tomllib
+
+    return tomllib.loads(BASE)
+
+
+def test_local_and_dask_local_cluster_give_identical_statistics(study_file, tmp_path):
+    from distributed import LocalCluster
+
+    study = load_study(study_file)
+    local = run_study(study, tmp_path / "local", workers=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        dask = run_study(study, tmp_path / "dask", scheduler=cluster.scheduler_address)
+    assert not dask.failures
+    assert statistics(dask) == statistics(local)
+
+
+def test_a_failing_case_is_recorded_and_the_others_complete(tmp_path):
+    # speed_kmh 1e-3 is valid input but needs more steps than allowed: the case raises in its worker
+    raw = {"base": _base_dict(), "sweep": {"run.speed_kmh": [60, 90]}}
+    study = study_from_dict(raw)
+    bad = study.cases[1]
+    object.__setattr__(bad, "case", bad.case.model_copy(update={"contact": bad.case.contact.model_copy(
+        update={"stiffness": -1.0})}))
+    outcome = run_study(study, tmp_path / "fail", workers=2)
+    assert list(outcome.failures) == [bad.case_id]
+    assert study.cases[0].case_id in outcome.summaries
+    record = json.loads((tmp_path / "fail" / "failed" / f"{bad.case_id}.json").read_text())
+    assert "stiffness" in record["error"] and record["axes"] == {"run.speed_kmh": 90}
+
+
+def test_study_file_errors_name_file_and_key(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE)
+    cases = {
+        "typo": ('base = "base.toml"\n[sweep]\n"run.speed" = [1, 2]\n', "sweep.run.speed", "unknown key"),
+        "bad value": ('base = "base.toml"\n[sweep]\n"run.speed_kmh" = [60, -5]\n', "sweep.run.speed_kmh",
+                      "greater than 0"),
+        "zip lengths": ('base = "base.toml"\nmode = "zip"\n[sweep]\n"run.speed_kmh" = [60]\n"catenary.span" = [6, 8]\n',
+                        "sweep", "one length"),
+        "missing base": ('base = "nope.toml"\n', "base", "cannot read"),
+        "unknown study key": ('base = "base.toml"\nrepeats = 3\n', "repeats", "unknown key"),
+    }
+    from click.testing import CliRunner
+
+    from pantosim.cli import main
+
+    for name, (text, key, reason) in cases.items():
+        path = tmp_path / f"{name.replace(' ', '_')}.toml"
+        path.write_text(text)
+        result = CliRunner().invoke(main, ["study", str(path), "--out", str(tmp_path / "o"), "--quiet"])
+        assert result.exit_code == 2, (name, result.output)
+        assert str(path) in result.output and f": {key}:" in result.output and reason in result.output, \
+            (name, result.output)
+        assert "Traceback" not in result.output
+
+
+def _workers(pid: int) -> list[int]:
+    """Worker processes of the study process (its children, less multiprocessing's helpers)."""
+    found = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+            if b"resource_tracker" not in cmdline:
+                found.append(int(child))
+    return found
+
+
+def test_killed_worker_keeps_finished_cases_and_rerun_completes(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE.replace("dt = 1e-3", "dt = 2e-4"))
+    speeds = [40, 50, 60, 70, 80, 90]
+    study_path = tmp_path / "study.toml"
+    study_path.write_text(f'base = "base.toml"\n[sweep]\n"run.speed_kmh" = {speeds}\n')
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "pantosim", "study", str(study_path), "--out", str(out), "--workers", "2",
+               "--quiet"]
+    with subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) as proc:
+        deadline = time.time() + 240
+        while time.time() < deadline and len(list((out / "cases").glob("*/summary.json"))) < 1:
+            time.sleep(0.05)
+        finished_before = {p.parent.name for p in (out / "cases").glob("*/summary.json")}
+        workers = _workers(proc.pid)
+        if finished_before and workers:
+            os.kill(workers[0], signal.SIGKILL)
+        proc.wait(timeout=300)
+    assert finished_before, "no case finished in time"
+    assert workers, "no worker process to kill"
+    finished_after = {p.parent.name for p in (out / "cases").glob("*/summary.json")}
+    assert finished_before <= finished_after  # nothing finished was lost
+    for name in finished_after:
+        json.loads((out / "cases" / name / "summary.json").read_text())  # and nothing is half-written
+    rerun = run_study(load_study(study_path), out, workers=2)
+    assert not rerun.failures and len(rerun.summaries) == len(speeds)
+    assert rerun.skipped >= len(finished_after)
+    assert not list((out / "cases").glob(".*"))  # the dead worker's staging folder was swept away
