@@ -6,7 +6,14 @@ import pytest
 
 from pantosim import load_case, simulate
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+import tomllib
+
+from pantosim.report import finish_study
+from pantosim.study import load_study, run_study, table_rows
+
+ALL = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+STUDIES = [p for p in ALL if "sweep" in tomllib.loads(p.read_text())]
+EXAMPLES = [p for p in ALL if p not in STUDIES]
 SHORTEN = ["catenary.element_length=0.2", "run.dt=2e-4"]
 
 
@@ -30,3 +37,24 @@ def test_paper_example_is_the_papers_setting():
     assert case.catenary.suspension.mass == 25.68 and case.catenary.suspension.stiffness == 3.78e7
     assert [p.offset for p in case.pantographs] == [0.0, -31.0]
     assert [len(p.masses) for p in case.pantographs] == [3, 3]
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=lambda p: p.name)
+def test_example_study_runs(path, tmp_path):
+    study = load_study(path)
+    outcome = run_study(study, tmp_path, workers=2)
+    assert not outcome.failures and len(outcome.summaries) == len(study.cases)
+    finished = finish_study(outcome, with_paper=True)
+    assert (tmp_path / "report.html").exists()
+    for item in study.cases:
+        for stats, panto in zip(outcome.summaries[item.case_id]["pantographs"], item.case.pantographs):
+            # the mean force is the uplift law in every case (paper: about 97/110/130 N)
+            assert stats["mean"] == pytest.approx(panto.uplift.force(item.case.run.speed_kmh), rel=0.01)
+    recommendation = finished["recommendation"]
+    assert set(recommendation) == {float(v) for v in study.spec.sweep["run.speed_kmh"]}
+    # fluctuation grows with speed at a given span (the paper's Fig. 7 finding)
+    rows = {(r["run.speed_kmh"], r["catenary.span"], r["pantograph"]): r["std"]
+            for r in table_rows(outcome)}
+    for length in study.spec.sweep["catenary.span"]:
+        speeds = sorted(study.spec.sweep["run.speed_kmh"])
+        assert rows[(speeds[0], length, "leading")] < rows[(speeds[-1], length, "leading")]
