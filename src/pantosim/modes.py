@@ -22,7 +22,7 @@ def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | Non
     """
     if (count is None) == (cutoff_hz is None):
         raise ValueError("give either count or cutoff_hz")
-    return cached(("modes", catenary.params.model_dump_json(), count, cutoff_hz),
+    return cached(("modes", catenary.structure_key, count, cutoff_hz),
                   lambda: _compute(catenary, count, cutoff_hz))
 
 
@@ -52,8 +52,8 @@ def _compute(catenary, count, cutoff_hz):
             keep = freqs <= cutoff_hz
             return freqs[keep], shapes[:, keep]
         # beam modes crowd as √f: extrapolate the count from this batch, with a margin
-        estimate = int(1.25 * wanted * np.sqrt(cutoff_hz / max(freqs[-1], 1e-9))) + 16
-        wanted = min(n, max(estimate, 2 * wanted))
+        estimate = int(1.15 * wanted * np.sqrt(cutoff_hz / max(freqs[-1], 1e-9))) + 16
+        wanted = min(n, max(estimate, wanted + 16))
 
 
 def _lowest(k, m, count: int):

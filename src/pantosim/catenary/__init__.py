@@ -1,6 +1,7 @@
 """Catenary types. Each module builds, from its case section, a model that offers the
 solvers the same interface: sparse ``mass``/``stiffness``/``damping`` on its dynamic DOFs,
-``locate(x)`` for the contact geometry, ``surface_height(x)``, ``support_x``/``support_dofs``.
+``locate(x)``, ``element_of(x)`` and ``element_dofs`` for the contact geometry,
+``surface_height(x)``, ``support_x``/``support_dofs``, and ``structure_key`` (equal keys, equal modes).
 A new catenary type is a new module registered here.
 """
 

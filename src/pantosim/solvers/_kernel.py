@@ -188,34 +188,21 @@ def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upre
     velocity and acceleration), then predict the next step as ``_predict`` does."""
     dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
-    if alpha == 0.0:
-        for j in range(eta.shape[0]):
-            new = free[j]
-            acc = a0 * (new - upred[j])
-            vel = vpred[j] + gamma * dt * acc
-            ddeta[j] = acc
-            deta[j] = vel
-            eta[j] = new
-            up = new + dt * vel + c_u * acc
-            vp = vel + c_v * acc
-            upred[j] = up
-            vpred[j] = vp
-            free[j] = (a0 * up + weight * cmod[j] * (a1 * up - vp)) * inv_s[j]
-    else:
-        for j in range(eta.shape[0]):
-            new = free[j]
-            acc = a0 * (new - upred[j])
-            vel = vpred[j] + gamma * dt * acc
-            ddeta[j] = acc
-            deta[j] = vel
-            eta[j] = new
-            up = new + dt * vel + c_u * acc
-            vp = vel + c_v * acc
-            upred[j] = up
-            vpred[j] = vp
-            rhs = a0 * up + weight * cmod[j] * (a1 * up - vp)
+    for j in range(eta.shape[0]):  # alpha is loop-invariant: LLVM unswitches the branch
+        new = free[j]
+        acc = a0 * (new - upred[j])
+        vel = vpred[j] + gamma * dt * acc
+        ddeta[j] = acc
+        deta[j] = vel
+        eta[j] = new
+        up = new + dt * vel + c_u * acc
+        vp = vel + c_v * acc
+        upred[j] = up
+        vpred[j] = vp
+        rhs = a0 * up + weight * cmod[j] * (a1 * up - vp)
+        if alpha != 0.0:
             rhs += alpha * (cmod[j] * vel + omega2[j] * new - fprev[j])
-            free[j] = rhs * inv_s[j]
+        free[j] = rhs * inv_s[j]
 
 
 @njit(cache=True, fastmath=FASTMATH)

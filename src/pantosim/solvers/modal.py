@@ -42,7 +42,7 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     unit = np.zeros((len(free_supports), catenary.n_dofs))
     unit[np.arange(len(free_supports)), supports[free_supports]] = 1.0
     blocks, support_res = cached(
-        ("residual", catenary.params.model_dump_json(), cutoff),
+        ("residual", catenary.structure_key, cutoff),
         lambda: (residual_blocks(catenary, freqs, phi, catenary.element_dofs),
                  residual_columns(catenary, freqs, phi, unit)))
     probe_loads = np.zeros((len(system.probe_x), catenary.n_dofs))
