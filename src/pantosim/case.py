@@ -216,6 +216,7 @@ def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | 
     _name_pantographs(data)  # first, so that overrides may address pantographs by name
     for key, value in _parse_overrides(overrides).items():
         _set_dotted(data, key, value)
+    _name_pantographs(data)  # again, for pantographs that the overrides brought in
     data = _resolve_presets(data)
     try:
         case = Case.model_validate(data)
