@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from conftest import BAR, single_span
 from scipy.constants import g
 
 from pantosim.case import RigidCatenary
 from pantosim.catenary import build_catenary
-from conftest import BAR, single_span
 
 
 def test_simply_supported_span_sags_5qL4_over_384EI():

@@ -4,10 +4,10 @@ import itertools
 
 import numpy as np
 import pytest
+from conftest import BAR, make_case
 
 from pantosim import simulate
 from pantosim.contact import resolve_active_set
-from conftest import BAR, make_case
 
 
 def brute_force(h, d0, kappa):

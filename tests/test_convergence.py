@@ -1,9 +1,9 @@
 """Observed orders of convergence of the coupled run as dt and the element length are halved."""
 
 import numpy as np
+from conftest import BAR, make_case
 
 from pantosim import simulate
-from conftest import BAR, make_case
 
 LINE = {"type": "rigid", "span": 8.0, "n_spans": 5, **BAR, "element_length": 0.2, "gravity": True,
         "rayleigh": [0.0125, 1e-4], "suspension": {"mass": 25.68, "stiffness": 3.78e7}}

@@ -1,13 +1,11 @@
 """Every example case runs (shortened where it is long) and gives physically sound results."""
 
+import tomllib
 from pathlib import Path
 
 import pytest
 
 from pantosim import load_case, simulate
-
-import tomllib
-
 from pantosim.report import finish_study
 from pantosim.study import load_study, run_study, table_rows
 

@@ -1,6 +1,7 @@
 """The modal solver against the direct finite-element solver, and its compiled kernel against
 the same kernel run as plain Python."""
 
+import itertools
 import json
 import os
 import subprocess
@@ -8,9 +9,9 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import BAR, make_case
 
 from pantosim import simulate
-from conftest import BAR, make_case
 
 STATS = ("mean", "std", "max")
 TOLERANCE = {"mean": 0.001, "std": 0.005, "max": 0.01}  # the speed issue's agreement targets
@@ -69,7 +70,7 @@ def test_results_converge_as_the_cutoff_rises():
         runs[cutoff] = simulate(case, solver="modal").dataset.contact_force.values
     reference = simulate(case, solver="direct").dataset.contact_force.values
     errors = [np.abs(runs[c] - reference).max() for c in sorted(runs)]
-    assert all(later < earlier for earlier, later in zip(errors, errors[1:])), errors
+    assert all(later < earlier for earlier, later in itertools.pairwise(errors)), errors
     assert errors[-1] < 0.2 * errors[0]
 
 

@@ -4,12 +4,12 @@ shape: Euler–Bernoulli beams) and the pantograph chain against its own eigenpr
 import numpy as np
 import pytest
 import scipy.linalg
+from conftest import BAR, single_span
 
 from pantosim import pantograph
 from pantosim.case import RigidCatenary
 from pantosim.catenary import build_catenary
 from pantosim.modes import catenary_modes
-from conftest import BAR, single_span
 
 L = 8.0
 ROOT = np.sqrt(BAR["bending_stiffness"] / BAR["mass_per_length"])

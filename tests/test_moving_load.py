@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from conftest import BAR, make_case, single_span
 
 from pantosim import simulate
 from pantosim.integrators import from_case
 from pantosim.solvers import direct
 from pantosim.system import build_system
-from conftest import BAR, make_case, single_span
 
 P = 1000.0  # N, upward
 L = 8.0

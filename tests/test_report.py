@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_study import _base_dict
 
 from pantosim.report import finish_study, paper_verdict
 from pantosim.study import run_study, study_from_dict
-from test_study import _base_dict
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 

@@ -15,10 +15,18 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0+unknown"
 
-from .case import Case, case_from_dict, load_case  # noqa: E402
-from .errors import CaseError, SimulationDiverged  # noqa: E402
-from .results import Result  # noqa: E402
-from .simulation import simulate  # noqa: E402
+from .case import Case, case_from_dict, load_case
+from .errors import CaseError, SimulationDiverged
+from .results import Result
+from .simulation import simulate
 
-__all__ = ["Case", "CaseError", "Result", "SimulationDiverged", "case_from_dict", "load_case",
-           "simulate", "__version__"]
+__all__ = [
+    "Case",
+    "CaseError",
+    "Result",
+    "SimulationDiverged",
+    "__version__",
+    "case_from_dict",
+    "load_case",
+    "simulate",
+]

@@ -109,7 +109,7 @@ class Pantograph(_Strict):
     citation: str | None = None
 
     @model_validator(mode="after")
-    def _chain_is_complete(self) -> "Pantograph":
+    def _chain_is_complete(self) -> Pantograph:
         chain = {"masses": self.masses, "stiffnesses": self.stiffnesses, "dampings": self.dampings}
         if self.model == "force":
             given = [k for k, v in chain.items() if v is not None]

@@ -205,16 +205,19 @@ def span_command(case_file, speed_kmh, out_dir, overrides):
 
     case = load_case(case_file, list(overrides))
     c = analytical_criteria(case, speed_kmh)
+    within_70 = "met" if speed_kmh <= c["speed_limit_70pct_kmh"] else "NOT met"
+    within_eq8 = "met" if c["span_m"] < c["max_span_eq8_m"] else "NOT met"
+    ratio = c["span_passing_frequency_hz"] / c["first_frequency_hz"]
     lines = [
         f"span L = {c['span_m']:g} m, speed v = {speed_kmh:g} km/h",
         f"wave speed (eq. 7, ρ as mass per length): {c['wave_speed_m_s']:.2f} m/s = {c['wave_speed_kmh']:.1f} km/h",
         f"critical speed 2·f1·L of a simply supported span: {c['critical_speed_kmh']:.1f} km/h",
-        f"70 % of the wave speed (EN 50119 rule for flexible lines, by analogy): "
-        f"{c['speed_limit_70pct_kmh']:.1f} km/h -> {'met' if speed_kmh <= c['speed_limit_70pct_kmh'] else 'NOT met'}",
-        f"first natural frequency of a span f1 = {c['first_frequency_hz']:.3f} Hz; span-passing frequency "
-        f"v/L = {c['span_passing_frequency_hz']:.3f} Hz (ratio {c['span_passing_frequency_hz'] / c['first_frequency_hz']:.2f})",
-        f"maximum span (eq. 8, v in km/h, F_c = F0(v) = {c['contact_force_n']:.1f} N): {c['max_span_eq8_m']:.2f} m "
-        f"-> {'met' if c['span_m'] < c['max_span_eq8_m'] else 'NOT met'}",
+        (f"70 % of the wave speed (EN 50119 rule for flexible lines, by analogy): "
+        f"{c['speed_limit_70pct_kmh']:.1f} km/h -> {within_70}"),
+        (f"first natural frequency of a span f1 = {c['first_frequency_hz']:.3f} Hz; span-passing frequency "
+        f"v/L = {c['span_passing_frequency_hz']:.3f} Hz (ratio {ratio:.2f})"),
+        (f"maximum span (eq. 8, v in km/h, F_c = F0(v) = {c['contact_force_n']:.1f} N): "
+        f"{c['max_span_eq8_m']:.2f} m -> {within_eq8}"),
     ]
     click.echo("\n".join(lines))
     if out_dir is not None:

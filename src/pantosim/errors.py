@@ -16,7 +16,7 @@ class CaseError(ValueError):
         where = ": ".join(part for part in (self.file, self.key) if part)
         return f"{where}: {self.reason}" if where else self.reason
 
-    def located(self, file: str) -> "CaseError":
+    def located(self, file: str) -> CaseError:
         """The same error, attributed to ``file``."""
         return CaseError(self.reason, key=self.key, file=self.file or file)
 

@@ -8,12 +8,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
 
-from . import span as span_design  # noqa: E402
-from ._atomic import write_atomic  # noqa: E402
+from . import span as span_design
+from ._atomic import write_atomic
 
 
 def save(fig, out_dir: Path, name: str) -> dict[str, Path]:

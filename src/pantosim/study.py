@@ -217,7 +217,7 @@ def _guarded_run(case_data: dict, case_dir: str) -> dict:
     threadpool_limits(limits=1)
     try:
         return {"summary": run_case(case_data, case_dir)}
-    except Exception as err:  # a failed case must not stop the study
+    except Exception as err:  # noqa: BLE001 - a failed case must not stop the study
         return {"error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
 
 
@@ -318,7 +318,7 @@ def _run_on_dask(address: str, todo: list[StudyCase], out: Path, record) -> None
             item = futures[future]
             try:
                 record(item, future.result())
-            except Exception as err:  # the cluster lost the task (e.g. a worker died repeatedly)
+            except Exception as err:  # noqa: BLE001 - the cluster lost the task (a worker died repeatedly)
                 record(item, {"error": f"{type(err).__name__}: {err}"})
 
 

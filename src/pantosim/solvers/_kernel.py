@@ -143,7 +143,7 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
 
         # outputs
         for p in range(n_p):
-            if not (gap[p] == gap[p]) or abs(gap[p]) > 1e30:
+            if not abs(gap[p]) <= 1e30:  # false for NaN and inf too
                 return step
             o_force[step, p] = kc * max(gap[p], 0.0)
             o_head[step, p] = q[heads[p]]
@@ -162,8 +162,7 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
             _fixed_points(support_rows, support_res, eta, cdofs, cweights, o_force, fdofs, fweights, fvalues,
                           step, fixed)
             for r in range(support_rows.shape[0]):
-                if fixed[r] > o_support[r]:
-                    o_support[r] = fixed[r]
+                o_support[r] = max(o_support[r], fixed[r])
     return -1
 
 

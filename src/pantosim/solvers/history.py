@@ -22,7 +22,7 @@ class History:
     info: dict = field(default_factory=dict)  # solver facts for the summary's "run" section
 
     @classmethod
-    def allocate(cls, system: System) -> "History":
+    def allocate(cls, system: System) -> History:
         n, n_c, n_f = system.n_steps, system.contacts.count, system.forces.count
         return cls(
             contact_force=np.zeros((n, n_c)),
@@ -35,7 +35,7 @@ class History:
 
     def record(self, step: int, u: np.ndarray, gap: np.ndarray, system: System) -> None:
         """Store step ``step`` from the full displacement vector ``u`` and the contact gaps."""
-        contacts, forces = system.contacts, system.forces
+        forces = system.forces
         self.head_height[step] = u[system.heads]
         self.wire_height[step] = u[system.heads] - gap
         self.contact_force[step] = system.contact_stiffness * np.maximum(gap, 0.0)
