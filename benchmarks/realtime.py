@@ -76,7 +76,7 @@ def main() -> None:
             # later runs reuse the in-process mode cache; the first run shows the eigensolver
             print(f"  modes kept             {info[0]['modes']:8d} (cut-off {info[0]['mode_cutoff_hz']:g} Hz,"
                   f" highest {info[0]['highest_mode_hz']:.1f} Hz)")
-            print(f"  eigensolver, 1st run   {info[0]['modes_time_s']:8.3f} s")
+            print(f"  modes + residual, 1st  {info[0]['modal_setup_s']:8.3f} s (eigensolver, then cached)")
             print(f"  first kernel call      {info[0]['first_call_s']:8.3f} s (compile or cache load, excluded)")
             print(f"  time loop (median)     {loop:8.4f} s = {1e6 * loop / runs[0]['steps']:.2f} µs/step")
             print(f"  loop rate              {sim / loop:8.1f} simulated s per wall s")
@@ -86,8 +86,8 @@ def main() -> None:
     if "modal" in args.solvers:
         fresh = measure("modal", 1)
         print(f"fresh process: import {fresh['import_s']:.2f} s, first kernel call "
-              f"{fresh['runs'][0]['info']['first_call_s']:.3f} s (numba cache), eigensolver "
-              f"{fresh['runs'][0]['info']['modes_time_s']:.2f} s")
+              f"{fresh['runs'][0]['info']['first_call_s']:.3f} s (numba cache), modes + residual "
+              f"{fresh['runs'][0]['info']['modal_setup_s']:.2f} s")
     if "modal" in rates and "direct" in rates:
         print(f"ratio modal/direct, end to end: {rates['modal'] / rates['direct']:.1f}x; "
               f"modal loop vs direct: {rates['modal loop'] / rates['direct']:.0f}x")

@@ -195,3 +195,26 @@ def test_killed_worker_keeps_finished_cases_and_rerun_completes(tmp_path):
     assert not rerun.failures and len(rerun.summaries) == len(speeds)
     assert rerun.skipped >= len(finished_after)
     assert not list((out / "cases").glob(".*"))  # the dead worker's staging folder was swept away
+
+
+def test_ctrl_c_keeps_finished_cases(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE.replace("dt = 1e-3", "dt = 2e-4"))
+    study_path = tmp_path / "study.toml"
+    study_path.write_text('base = "base.toml"\n[sweep]\n"run.speed_kmh" = [40, 50, 60, 70, 80, 90, 100, 110]\n')
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "pantosim", "study", str(study_path), "--out", str(out), "--workers", "2",
+               "--quiet"]
+    # a new session, so that SIGINT reaches the study and its workers as a terminal's Ctrl-C does
+    with subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
+                          stderr=subprocess.PIPE, text=True) as proc:
+        deadline = time.time() + 240
+        while time.time() < deadline and len(list((out / "cases").glob("*/summary.json"))) < 2:
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, stderr = proc.communicate(timeout=240)
+    assert proc.returncode == 130, stderr
+    assert "finished cases are kept" in stderr and "Traceback" not in stderr
+    kept = {p.parent.name for p in (out / "cases").glob("*/summary.json")}
+    assert len(kept) >= 2
+    rerun = run_study(load_study(study_path), out, workers=2)
+    assert rerun.skipped == len(kept) and len(rerun.summaries) == 8

@@ -53,7 +53,7 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     cmod = np.einsum("ij,ij->j", phi, catenary.damping @ phi)
     n_c = catenary.n_dofs
     mp, cp, kp = (matrix[n_c:, n_c:].toarray() for matrix in (system.mass, system.damping, system.stiffness))
-    modes_s = time.perf_counter() - started
+    modes_s = time.perf_counter() - started  # eigensolver (or its cache) and residual flexibility
 
     heads = (system.heads - n_c).astype(np.int64)
     load_p = system.load[n_c:].copy()
@@ -105,7 +105,7 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
         "modes": int(m),
         "mode_cutoff_hz": float(cutoff),
         "highest_mode_hz": float(freqs[-1]),
-        "modes_time_s": modes_s,
+        "modal_setup_s": modes_s,
         "first_call_s": first_call_s,
         "loop_time_s": time.perf_counter() - loop_started,
     }
