@@ -312,7 +312,11 @@ def _run_local(workers: int, todo: list[StudyCase], out: Path, record) -> None:
 def _run_on_dask(address: str, todo: list[StudyCase], out: Path, record) -> None:
     from distributed import Client, as_completed
 
-    with Client(address) as client:
+    try:
+        client = Client(address, timeout="20s")
+    except (OSError, TimeoutError) as err:
+        raise CaseError(f"cannot reach the Dask scheduler at {address!r}: {err}", key="scheduler") from None
+    with client:
         futures = {client.submit(_guarded_run, *_payload(item, out), pure=False): item for item in todo}
         for future in as_completed(futures):
             item = futures[future]
