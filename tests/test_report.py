@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_study import _base_dict
 
-from pantosim.report import finish_study, paper_verdict
+from pantosim.report import finish_study, paper_agreement, paper_verdict
 from pantosim.study import run_study, study_from_dict
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -39,6 +39,17 @@ def test_report_is_self_contained(finished):
     assert len(re.findall(r'<img [^>]*src="data:image/png;base64,', text)) == 4
     assert not re.search(r'(src|href)="(?!data:)', text)  # nothing fetched from elsewhere
     assert "Span recommendation" in text and "leading" in text
+
+
+def test_paper_agreement():
+    def verdict(spans):
+        return {"acceptable_spans": spans, "longest_span": max(spans) if spans else None}
+
+    assert paper_agreement(60, verdict([6.0, 8.0, 10.0])) == "yes"
+    assert paper_agreement(120, verdict([6.0, 8.0])) == "yes"
+    assert paper_agreement(120, verdict([6.0, 8.0, 10.0])) == "NO"  # the paper excludes 10 m here
+    assert paper_agreement(120, verdict([6.0])) == "NO"  # and recommends 8 m
+    assert paper_agreement(200, verdict([])) == "—"
 
 
 def test_paper_bands():

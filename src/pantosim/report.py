@@ -65,6 +65,18 @@ def paper_verdict(speed_kmh: float) -> str:
     return "; ".join(said) if said else "no recommendation in the paper"
 
 
+def paper_agreement(speed_kmh: float, verdict: dict) -> str:
+    """Does the simulation agree with the paper at this speed? Yes when every span the paper
+    recommends meets the criteria and no longer span does."""
+    spans = {s for low, high, band, _ in PAPER_BANDS if low <= speed_kmh <= high for s in band}
+    if not spans:
+        return "—"
+    acceptable = set(verdict["acceptable_spans"])
+    longest = verdict["longest_span"]
+    agrees = spans <= acceptable and longest is not None and longest <= max(spans)
+    return "yes" if agrees else "NO"
+
+
 def recommendation_rows(recommendation: dict, *, with_paper: bool) -> list[dict]:
     rows = []
     for speed, verdict in recommendation.items():
@@ -74,6 +86,7 @@ def recommendation_rows(recommendation: dict, *, with_paper: bool) -> list[dict]
                "failed criteria": "; ".join(f"{s:g} m: {', '.join(c)}" for s, c in verdict["failed_criteria"].items())}
         if with_paper:
             row["founding paper"] = paper_verdict(speed)
+            row["agrees"] = paper_agreement(speed, verdict)
         rows.append(row)
     return rows
 
