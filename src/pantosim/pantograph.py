@@ -38,13 +38,6 @@ def rest_position(stiffnesses, uplift: float, head_height: float) -> float:
     return head_height + uplift * float(np.sum(1.0 / k[:-1]))
 
 
-def static_state(stiffnesses, uplift: float, rest: float) -> np.ndarray:
-    """Heights (m) of the masses in static equilibrium with contact force = uplift."""
-    k = np.asarray(stiffnesses, dtype=float)
-    drops = np.concatenate([np.cumsum((uplift / k[:-1])[::-1])[::-1], [0.0]])
-    return rest - drops
-
-
 def constant_load(stiffnesses, uplift: float, rest: float) -> np.ndarray:
     """Constant load vector (N): uplift plus the car-body spring's preload on the lowest mass."""
     k = np.asarray(stiffnesses, dtype=float)

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
 
-from ..contact import resolve_active_set
+from ..contact import contact_force, resolve_active_set
 from ..errors import SimulationDiverged
 from ..integrators import Newmark
 from ..system import System, gap_vectors
@@ -68,7 +68,7 @@ def run(
     g = gap_vectors(system, 0)
     gap[:] = g.T @ u - system.surface[0]
     active[:] = gap > 0
-    contact_load[:] = -g @ (system.contact_stiffness * np.maximum(gap, 0.0))
+    contact_load[:] = -g @ (contact_force(gap, system.contact_stiffness))
     history.record(0, u, gap, system)
     if observer is not None:
         observer(0, u, v)
@@ -98,7 +98,7 @@ def run(
                 v = v_pred + gamma * dt * a
                 u = u_new
                 load = new_load
-                contact_load = -g @ (system.contact_stiffness * np.maximum(gap, 0.0))
+                contact_load = -g @ (contact_force(gap, system.contact_stiffness))
                 history.record(step, u, gap, system)
                 if observer is not None:
                     observer(step, u, v)

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..contact import contact_force
 from ..system import System
 
 
@@ -38,7 +39,7 @@ class History:
         forces = system.forces
         self.head_height[step] = u[system.heads]
         self.wire_height[step] = u[system.heads] - gap
-        self.contact_force[step] = system.contact_stiffness * np.maximum(gap, 0.0)
+        self.contact_force[step] = contact_force(gap, system.contact_stiffness)
         if forces.count:
             self.force_wire_height[step] = (forces.weights[step] * u[forces.dofs[step]]).sum(-1) + \
                 system.force_surface[step]
