@@ -31,9 +31,14 @@ class Newmark:
         return 1.0 / (self.beta * self.dt**2)
 
     @property
+    def velocity_factor(self) -> float:
+        """γ/(β dt): the velocity's sensitivity to the new displacement, 1/s."""
+        return self.gamma / (self.beta * self.dt)
+
+    @property
     def damping_factor(self) -> float:
         """Coefficient of C in the effective matrix, (1+α) γ/(β dt)."""
-        return (1.0 + self.alpha) * self.gamma / (self.beta * self.dt)
+        return (1.0 + self.alpha) * self.velocity_factor
 
     @property
     def stiffness_factor(self) -> float:

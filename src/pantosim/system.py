@@ -82,10 +82,16 @@ class System:
 
     def force_vectors(self, step: int) -> np.ndarray:
         """Load vector (n_dofs,) of the moving constant forces at ``step``, N."""
-        vector = np.zeros(self.n_dofs)
-        f = self.forces
-        np.add.at(vector, f.dofs[step].ravel(), (f.weights[step] * self.force_values[:, None]).ravel())
-        return vector
+        return point_loads(self.n_dofs, self.forces, self.force_values, np.array([step]))[:, 0]
+
+
+def point_loads(n_dofs: int, points: MovingPoints, values: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Load vectors (n_dofs, len(steps)) of forces ``values`` (N, upward) at the moving points."""
+    loads = np.zeros((n_dofs, len(steps)))
+    columns = np.arange(len(steps))[:, None]
+    for p in range(points.count):
+        np.add.at(loads, (points.dofs[steps, p], columns), values[p] * points.weights[steps, p])
+    return loads
 
 
 def build_system(case: Case) -> System:
@@ -201,18 +207,18 @@ def _working_heights(case, catenary, contacts, surface, uplift, forces, force_va
     in_window = (contacts.x >= x0) & (contacts.x <= x1)
     mean_surface = np.array([surface[in_window[:, p], p].mean() for p in range(contacts.count)])
 
-    n_steps = contacts.x.shape[0]
-    samples = np.unique(np.linspace(0, n_steps - 1, min(n_steps, COMPLIANCE_SAMPLES)).astype(np.int64))
+    # the static rise is smooth along the line: sample it evenly within each pantograph's window
+    per_panto = max(1, COMPLIANCE_SAMPLES // contacts.count)
+    samples = np.unique(np.concatenate([
+        np.linspace(steps[0], steps[-1], min(len(steps), per_panto)).astype(np.int64)
+        for steps in (np.flatnonzero(in_window[:, p]) for p in range(contacts.count))]))
     factor = splu(catenary.stiffness.tocsc())
     rise = np.zeros((len(samples), contacts.count))
-    for chunk in np.array_split(samples, max(1, len(samples) // 256)):
-        loads = np.zeros((catenary.n_dofs, len(chunk)))
-        for points, values in ((contacts, uplift), (forces, force_values)):
-            for p in range(points.count):
-                for col, step in enumerate(chunk):
-                    np.add.at(loads[:, col], points.dofs[step, p], values[p] * points.weights[step, p])
+    for rows in np.array_split(np.arange(len(samples)), max(1, len(samples) // 256)):
+        chunk = samples[rows]
+        loads = point_loads(catenary.n_dofs, contacts, uplift, chunk) + \
+            point_loads(catenary.n_dofs, forces, force_values, chunk)
         deflection = factor.solve(loads)
-        rows = np.searchsorted(samples, chunk)
         for p in range(contacts.count):
             w = contacts.weights[chunk, p]
             rise[rows, p] = (w * deflection[contacts.dofs[chunk, p], np.arange(len(chunk))[:, None]]).sum(-1)

@@ -47,7 +47,7 @@ def run(
     m, c, k = system.mass, system.damping, system.stiffness
     alpha, dt = integrator.alpha, integrator.dt
     beta, gamma = integrator.beta, integrator.gamma
-    a0, a1 = integrator.mass_factor, gamma / (beta * dt)
+    a0, a1 = integrator.mass_factor, integrator.velocity_factor
     weight = integrator.stiffness_factor
     effective = a0 * m + integrator.damping_factor * c + weight * k
     factor = scipy.linalg.cholesky_banded(banded_upper(effective), lower=False)
@@ -68,7 +68,7 @@ def run(
     g = gap_vectors(system, 0)
     gap[:] = g.T @ u - system.surface[0]
     active[:] = gap > 0
-    contact_load[:] = -g @ (contact_force(gap, system.contact_stiffness))
+    contact_load[:] = -g @ contact_force(gap, system.contact_stiffness)
     history.record(0, u, gap, system)
     if observer is not None:
         observer(0, u, v)

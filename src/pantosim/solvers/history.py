@@ -31,7 +31,7 @@ class History:
             wire_height=np.zeros((n, n_c)),
             force_wire_height=np.zeros((n, n_f)),
             probe_displacement=np.zeros((n, len(system.probe_x))),
-            support_uplift_max=np.full(len(system.catenary.support_x), -np.inf),
+            support_uplift_max=np.where(system.catenary.support_dofs >= 0, -np.inf, 0.0),
         )
 
     def record(self, step: int, u: np.ndarray, gap: np.ndarray, system: System) -> None:
@@ -47,7 +47,6 @@ class History:
             self.probe_displacement[step] = (system.probe_weights * u[system.probe_dofs]).sum(-1)
         if step % system.support_every:
             return
-        supports = system.catenary.support_dofs
-        held = supports < 0
-        uplift = np.where(held, 0.0, u[np.maximum(supports, 0)])
-        np.maximum(self.support_uplift_max, uplift, out=self.support_uplift_max)
+        supports = system.catenary.support_dofs  # held supports (−1) stay at their initial 0
+        free = supports >= 0
+        self.support_uplift_max[free] = np.maximum(self.support_uplift_max[free], u[supports[free]])

@@ -58,7 +58,6 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     heads = (system.heads - n_c).astype(np.int64)
     load_p = system.load[n_c:].copy()
     history = History.allocate(system)
-    history.support_uplift_max[held] = 0.0
     support_max = np.full(len(free_supports), -np.inf)
     out = (history.contact_force, history.head_height, history.wire_height, history.force_wire_height,
            history.probe_displacement, support_max)
@@ -91,7 +90,7 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     first_call_s = time.perf_counter() - compile_started
 
     weight = integrator.stiffness_factor
-    a0, a1 = integrator.mass_factor, integrator.gamma / (integrator.beta * integrator.dt)
+    a0, a1 = integrator.mass_factor, integrator.velocity_factor
     coef = (integrator.dt, integrator.alpha, integrator.beta, integrator.gamma, a0, a1, weight, kc, every)
     inv_s = 1.0 / (a0 + integrator.damping_factor * cmod + weight * omega2)
     inv_sp = np.linalg.inv(a0 * mp + integrator.damping_factor * cp + weight * kp)
