@@ -99,4 +99,6 @@ def test_compiled_kernel_matches_pure_python_path():
     force_c, force_p = np.array(compiled["force"]), np.array(python["force"])
     assert force_c.shape == force_p.shape and force_c.shape[1] > 100
     assert np.abs(force_c - force_p).max() < 1e-9 * np.abs(force_p).max()
-    assert np.allclose(compiled["probe"], python["probe"], rtol=1e-9, atol=1e-15)
+    # rounding differs (fast-math reassociation), so compare to the signal's scale, as for the force
+    probe_c, probe_p = np.array(compiled["probe"]), np.array(python["probe"])
+    assert np.abs(probe_c - probe_p).max() < 1e-9 * np.abs(probe_p).max()

@@ -21,7 +21,7 @@ from numba import njit
 MAX_FLIPS = 64
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def resolve_active_set(h, d0, kappa, active, multiplier, gap, work):
     """Make ``active`` consistent; fill ``multiplier`` (c) and ``gap`` (δ) in place.
 
@@ -48,7 +48,7 @@ def resolve_active_set(h, d0, kappa, active, multiplier, gap, work):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve_active(h, d0, kappa, active, multiplier, work):
     """Solve (I/κ + H_AA) c_A = −d0_A by Gaussian elimination (SPD, no pivoting needed)."""
     n = d0.shape[0]

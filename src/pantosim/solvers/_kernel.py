@@ -17,16 +17,27 @@ from ..contact import resolve_active_set
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _shape_row(phi, dofs, weights, step, point, out, row):
-    """out[row, j] = Σ_l weights[step, point, l]·phi[dofs[step, point, l], j]: the mode shapes
-    at a moving point. Indices, not array views, keep reference counting out of the loop."""
-    m = out.shape[1]
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _contact_row(phi, dofs, weights, step, point, free, inv_s, out, row, prev):
+    """out[row] = Σ_l weights[step, point, l]·phi[dofs[step, point, l]]: the mode shapes at a
+    moving point. Returns their products with the free response, Σ φ·free, with themselves,
+    Σ φ²/s, and with row ``prev`` if prev ≥ 0, Σ φ·out[prev]/s (the next pantograph's coupling
+    comes in the same pass). Indices, not array views, keep reference counting out of the loop."""
     d0, d1, d2, d3 = dofs[step, point, 0], dofs[step, point, 1], dofs[step, point, 2], dofs[step, point, 3]
     w0, w1, w2 = weights[step, point, 0], weights[step, point, 1], weights[step, point, 2]
     w3 = weights[step, point, 3]
-    for j in range(m):
-        out[row, j] = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
+    dot = 0.0
+    self_ = 0.0
+    cross = 0.0
+    for j in range(out.shape[1]):  # prev is loop-invariant: LLVM unswitches the branch
+        shape = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
+        out[row, j] = shape
+        dot += shape * free[j]
+        scaled = shape * inv_s[j]
+        self_ += shape * scaled
+        if prev >= 0:
+            cross += out[prev, j] * scaled
+    return dot, self_, cross
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -44,10 +55,10 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     force (m/N); it acts quasi-statically, in series with the modes.
     state: (eta, deta, ddeta, q, dq, ddq, fprev (m,), qload_prev (d,), active (P,))
     out: (force (n, P), head (n, P), wire (n, P), fwire (n, F), probe (n, R), support_max (S,))
-    work: (upred, vpred, free, fnew (m,), shapes (P + F, m), scaled (P, m), qpred, qvpred, qfree, qrhs (d,),
-           h (P, P), d0, mult, gap (P,), lcp (P, P + 1), fixed (max(R, S),))
+    work: (upred, vpred, free, fnew (m,), shapes (max(1, P + F), m), qpred, qvpred, qfree (d,),
+           tq, tv, ta (d, d), t0 (d,), h (P, P), d0, mult, gap (P,), lcp (P, P + 1), fixed (max(R, S),))
     """
-    dt, alpha, beta, gamma, a0, a1, weight, kc, support_every = coef
+    dt, alpha, beta, gamma, a0, _, weight, kc, support_every = coef
     inv_s, omega2, cmod = modal
     mp, cp, kp, inv_sp, load_p, heads = panto
     cdofs, cweights, surface, cself = contact
@@ -56,7 +67,7 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     support_rows, support_res = supports
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active = state
     o_force, o_head, o_wire, o_fwire, o_probe, o_support = out
-    upred, vpred, free, fnew, shapes, scaled, qpred, qvpred, qfree, qrhs, h, d0, mult, gap, lcp, fixed = work
+    upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, tq, tv, ta, t0, h, d0, mult, gap, lcp, fixed = work
 
     m = eta.shape[0]
     d = q.shape[0]
@@ -64,6 +75,8 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     n_f = fvalues.shape[0]
     every = int(support_every)
     kappa = weight * kc
+    c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
+    _pantograph_operators(mp, cp, kp, inv_sp, load_p, coef, tq, tv, ta, t0)
 
     _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free)
     for step in range(first, last):
@@ -72,45 +85,39 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
             for j in range(m):
                 fnew[j] = 0.0
             for f in range(n_f):
-                _shape_row(phi, fdofs, fweights, step, f, shapes, n_p + f)
+                _contact_row(phi, fdofs, fweights, step, f, free, inv_s, shapes, n_p + f, -1)
                 value = fvalues[f]
                 for j in range(m):
                     fnew[j] += value * shapes[n_p + f, j]
             for j in range(m):
                 free[j] += weight * fnew[j] * inv_s[j]
 
-        # pantographs (small dense blocks)
+        # pantographs (small dense blocks): Newmark prediction and response without contact
         for i in range(d):
-            qpred[i] = q[i] + dt * dq[i] + dt * dt * (0.5 - beta) * ddq[i]
-            qvpred[i] = dq[i] + (1.0 - gamma) * dt * ddq[i]
+            qpred[i] = q[i] + dt * dq[i] + c_u * ddq[i]
+            qvpred[i] = dq[i] + c_v * ddq[i]
         for i in range(d):
-            rhs = weight * load_p[i] - alpha * qload_prev[i]
+            total = t0[i]
             for k in range(d):
-                rhs += a0 * mp[i, k] * qpred[k] + weight * cp[i, k] * (a1 * qpred[k] - qvpred[k])
-                rhs += alpha * (cp[i, k] * dq[k] + kp[i, k] * q[k])
-            qrhs[i] = rhs
-        for i in range(d):
-            total = 0.0
-            for k in range(d):
-                total += inv_sp[i, k] * qrhs[k]
+                total += tq[i, k] * q[k] + tv[i, k] * dq[k] + ta[i, k] * ddq[k]
+            if alpha != 0.0:
+                for k in range(d):
+                    total -= alpha * inv_sp[i, k] * qload_prev[k]
             qfree[i] = total
 
-        # contact sensitivities H = GᵀS⁻¹G and free gaps d0; scaled[p] = S⁻¹ φ_p
+        # contact sensitivities H = GᵀS⁻¹G and free gaps d0
         for p in range(n_p):
-            _shape_row(phi, cdofs, cweights, step, p, shapes, p)
-            dot = 0.0
-            for j in range(m):
-                scaled[p, j] = shapes[p, j] * inv_s[j]
-                dot += shapes[p, j] * free[j]
+            dot, self_, cross = _contact_row(phi, cdofs, cweights, step, p, free, inv_s, shapes, p, p - 1)
             d0[p] = qfree[heads[p]] - dot - surface[step, p]
-        for p in range(n_p):
-            for r in range(p, n_p):
+            h[p, p] = self_ + inv_sp[heads[p], heads[p]] + cself[step, p] / weight
+            if p > 0:
+                h[p - 1, p] = h[p, p - 1] = cross + inv_sp[heads[p - 1], heads[p]]
+        for p in range(n_p):  # couplings beyond neighbours (three or more pantographs)
+            for r in range(p + 2, n_p):
                 total = 0.0
                 for j in range(m):
-                    total += shapes[p, j] * scaled[r, j]
-                h[p, r] = total + inv_sp[heads[p], heads[r]]
-                h[r, p] = h[p, r]
-            h[p, p] += cself[step, p] / weight
+                    total += shapes[p, j] * shapes[r, j] * inv_s[j]
+                h[p, r] = h[r, p] = total + inv_sp[heads[p], heads[r]]
         if n_p > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
             return step
 
@@ -127,11 +134,14 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
                 qload_prev[heads[p]] -= kc * max(gap[p], 0.0)
 
         # correct; update velocities and accelerations, and predict the next step in one pass
-        for p in range(n_p):
+        for p in range(2, n_p):
             c = mult[p]
             for j in range(m):
-                free[j] -= scaled[p, j] * c
-        _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free)
+                free[j] -= inv_s[j] * shapes[p, j] * c
+        c0 = mult[0] if n_p > 0 else 0.0
+        c1 = mult[1] if n_p > 1 else 0.0
+        _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
+                            shapes, c0, min(1, max(n_p, 1) - 1), c1, alpha != 0.0 or step == last - 1)
         for i in range(d):
             total = qfree[i]
             for p in range(n_p):
@@ -166,7 +176,26 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     return -1
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _pantograph_operators(mp, cp, kp, inv_sp, load_p, coef, tq, tv, ta, t0):
+    """The pantographs' response without contact, qfree = Tq q + Tv q̇ + Ta q̈ + t0 (− α S⁻¹ F_n
+    for HHT): Newmark's predictor and right-hand side folded into three matrices."""
+    dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
+    c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
+    d = load_p.shape[0]
+    for i in range(d):
+        t0[i] = 0.0
+        for k in range(d):
+            t0[i] += inv_sp[i, k] * weight * load_p[k]
+            tq[i, k] = tv[i, k] = ta[i, k] = 0.0
+            for l in range(d):
+                e = a0 * mp[l, k] + weight * a1 * cp[l, k]  # S-weighted predictor terms
+                tq[i, k] += inv_sp[i, l] * (e + alpha * kp[l, k])
+                tv[i, k] += inv_sp[i, l] * (dt * e - (weight - alpha) * cp[l, k])
+                ta[i, k] += inv_sp[i, l] * (c_u * e - weight * c_v * cp[l, k])
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free):
     """Newmark predictor of the modes and their response without contact or moving forces."""
     dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
@@ -181,18 +210,22 @@ def _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, f
         free[j] = rhs * inv_s[j]
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free):
-    """Take the corrected displacements in ``free`` as the step's result (Newmark update of
-    velocity and acceleration), then predict the next step as ``_predict`` does."""
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
+                        shapes, c0, row1, c1, keep):
+    """Correct ``free`` by the contact multipliers of shapes rows 0 and ``row1`` (c0, c1),
+    take it as the step's result (Newmark update of velocity and acceleration), then predict
+    the next step as ``_predict`` does. Velocities and accelerations are stored only if
+    ``keep`` (HHT, or the call's last step): the prediction alone carries them on."""
     dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
-    for j in range(eta.shape[0]):  # alpha is loop-invariant: LLVM unswitches the branch
-        new = free[j]
+    for j in range(eta.shape[0]):  # alpha and keep are loop-invariant: LLVM unswitches the branches
+        new = free[j] - inv_s[j] * (c0 * shapes[0, j] + c1 * shapes[row1, j])
         acc = a0 * (new - upred[j])
         vel = vpred[j] + gamma * dt * acc
-        ddeta[j] = acc
-        deta[j] = vel
+        if keep:
+            ddeta[j] = acc
+            deta[j] = vel
         eta[j] = new
         up = new + dt * vel + c_u * acc
         vp = vel + c_v * acc
@@ -204,7 +237,7 @@ def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upre
         free[j] = rhs * inv_s[j]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def _fixed_points(rows, residual, eta, cdofs, cweights, contact_force, fdofs, fweights, fvalues, step, out):
     """Displacement at fixed points (probes, supports): modes plus the left-out modes'
     quasi-static deflection under the moving forces. residual is (n_dofs, R), so that the
@@ -235,7 +268,7 @@ def _fixed_points(rows, residual, eta, cdofs, cweights, contact_force, fdofs, fw
 
 def allocate_work(m: int, d: int, n_p: int, n_f: int, n_fixed: int):
     """Scratch arrays for run_steps."""
-    return (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((n_p + n_f, m)), np.zeros((n_p, m)),
-            np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d),
+    return (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, n_p + n_f), m)),
+            np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((d, d)), np.zeros((d, d)), np.zeros((d, d)), np.zeros(d),
             np.zeros((n_p, n_p)), np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.zeros((n_p, n_p + 1)),
             np.zeros(n_fixed))
