@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-from scipy.sparse.linalg import eigsh, splu
+from scipy.sparse.linalg import eigsh
+
+from .linalg import BandedCholesky
 
 DENSE_LIMIT = 800  # below this many DOFs a dense eigensolver is quicker and exact
 
@@ -79,7 +81,7 @@ def residual_blocks(catenary, freqs, shapes, element_dofs, *, chunk: int = 256) 
     under its own force F is then F·Nᵀ G_e N, exactly.
     """
     n = catenary.n_dofs
-    factor = splu(catenary.stiffness.tocsc())
+    factor = BandedCholesky(catenary.stiffness)
     scaled = shapes / (2 * np.pi * freqs) ** 2  # Φ Λ⁻¹
     blocks = np.empty((len(element_dofs), 4, 4))
     first_dof = element_dofs.min(axis=1)
@@ -102,5 +104,5 @@ def residual_columns(catenary, freqs, shapes, loads: np.ndarray) -> np.ndarray:
     if len(loads) == 0:
         return np.zeros((0, catenary.n_dofs))
     scaled = shapes / (2 * np.pi * freqs) ** 2
-    full = splu(catenary.stiffness.tocsc()).solve(np.ascontiguousarray(loads.T)).T
+    full = BandedCholesky(catenary.stiffness).solve(np.ascontiguousarray(loads.T)).T
     return full - (loads @ scaled) @ shapes.T

@@ -12,25 +12,15 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse as sp
 
 from ..contact import contact_force, resolve_active_set
 from ..errors import SimulationDiverged
 from ..integrators import Newmark
+from ..linalg import BandedCholesky
 from ..system import System, gap_vectors
 from .history import History
 
 NAME = "direct"
-
-
-def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
-    """Upper banded storage of a symmetric sparse matrix, as scipy.linalg.cholesky_banded wants."""
-    coo = sp.triu(matrix).tocoo()
-    bandwidth = int((coo.col - coo.row).max(initial=0))
-    bands = np.zeros((bandwidth + 1, matrix.shape[0]))
-    np.add.at(bands, (bandwidth + coo.row - coo.col, coo.col), coo.data)
-    return bands
 
 
 def run(
@@ -50,7 +40,7 @@ def run(
     a0, a1 = integrator.mass_factor, integrator.velocity_factor
     weight = integrator.stiffness_factor
     effective = a0 * m + integrator.damping_factor * c + weight * k
-    factor = scipy.linalg.cholesky_banded(banded_upper(effective), lower=False)
+    factor = BandedCholesky(effective)
 
     contacts = system.contacts
     n_c = contacts.count
@@ -87,7 +77,7 @@ def run(
                 g = gap_vectors(system, step)
                 rhs[:, 0] = known
                 rhs[:, 1:] = g
-                solved = scipy.linalg.cho_solve_banded((factor, False), rhs, check_finite=False)
+                solved = factor.solve(rhs)
                 u_free, z = solved[:, 0], solved[:, 1:]
                 d0 = g.T @ u_free - system.surface[step]
                 if n_c and resolve_active_set(g.T @ z, d0, kappa, active, multiplier, gap, work) < 0:
