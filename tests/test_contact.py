@@ -63,3 +63,18 @@ def test_mean_contact_force_is_uplift_in_slow_running(preset):
     # the sag and the support deviations do load a stiff pantograph unevenly
     if preset == "TSG18F":
         assert summary["pantographs"][0]["std"] > 0.5
+
+
+def test_working_height_from_samples_matches_every_step(monkeypatch):
+    # the static rise is sampled; its mean over the window must match the mean over every step
+    pantos = [{"name": "leading", "preset": "DSA380", "uplift": {"static": 120.0}},
+              {"name": "trailing", "preset": "DSA380", "offset": -13.0, "uplift": {"static": 120.0}}]
+    case = make_case(LINE, pantos, {"speed_kmh": 20.0, "dt": 1e-3, "skip_spans": 1})
+    import pantosim.system as system_module
+    sampled = system_module.build_system(case)  # the default sample count
+    default = system_module.COMPLIANCE_SAMPLES
+    monkeypatch.setattr(system_module, "COMPLIANCE_SAMPLES", 10**7)  # every step in the window
+    exact = system_module.build_system(case)
+    assert 5 * default < exact.n_steps < 10**7 / 2  # the default really samples, the reference does not
+    # 2.5e-8 m is 0.002 N of mean force at k_c = 82 300 N/m; a plain mean of the samples is off by ~1e-6 m
+    assert np.abs(sampled.working_height - exact.working_height).max() < 2.5e-8
