@@ -50,13 +50,16 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     panto: (mp, cp, kp, inv_sp, load_p, heads)   (d, d)… (d,), heads (P,)
     contact: (cdofs (n, P, 4), cweights (n, P, 4), surface (n, P), cself (n, P))
     forces: (fdofs (n, F, 4), fweights (n, F, 4), fvalues (F,), fsurface (n, F), fself (n, F))
-    probes, supports: (rows (R, m) mode shapes there, residual (n_dofs, R) flexibility columns)
+    probes: (rows (R, m) mode shapes there, residual (n_dofs, R) flexibility columns)
+    supports: (rows_t (m, S) mode shapes there, transposed; residual (n_dofs, S)); sampled every
+    support_every steps, in batches (see ``_flush_supports``)
     cself/fself: residual flexibility of the left-out modes at each moving point under its own
     force (m/N); it acts quasi-statically, in series with the modes.
     state: (eta, deta, ddeta, q, dq, ddq, fprev (m,), qload_prev (d,), active (P,))
     out: (force (n, P), head (n, P), wire (n, P), fwire (n, F), probe (n, R), support_max (S,))
     work: (upred, vpred, free, fnew (m,), shapes (max(1, P + F), m), qpred, qvpred, qfree (d,),
-           tq, tv, ta (d, d), t0 (d,), h (P, P), d0, mult, gap (P,), lcp (P, P + 1), fixed (max(R, S),))
+           tq, tv, ta (d, d), t0 (d,), h (P, P), d0, mult, gap (P,), lcp (P, P + 1),
+           batch (K, m), batch_residual, batch_modal (K, S))
     """
     dt, alpha, beta, gamma, a0, _, weight, kc, support_every = coef
     inv_s, omega2, cmod = modal
@@ -64,16 +67,19 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     cdofs, cweights, surface, cself = contact
     fdofs, fweights, fvalues, fsurface, fself = forces
     probe_rows, probe_res = probes
-    support_rows, support_res = supports
+    support_rows_t, support_res = supports
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active = state
     o_force, o_head, o_wire, o_fwire, o_probe, o_support = out
-    upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, tq, tv, ta, t0, h, d0, mult, gap, lcp, fixed = work
+    (upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, tq, tv, ta, t0, h, d0, mult, gap, lcp,
+     batch, batch_residual, batch_modal) = work
 
     m = eta.shape[0]
     d = q.shape[0]
     n_p = heads.shape[0]
     n_f = fvalues.shape[0]
     every = int(support_every)
+    n_s = support_res.shape[1]
+    batched = 0
     kappa = weight * kc
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
     _pantograph_operators(mp, cp, kp, inv_sp, load_p, coef, tq, tv, ta, t0)
@@ -164,15 +170,23 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
                 total += shapes[n_p + f, j] * eta[j]
             o_fwire[step, f] = total + fsurface[step, f] + fself[step, f] * fvalues[f]
         if probe_rows.shape[0] > 0:
-            _fixed_points(probe_rows, probe_res, eta, cdofs, cweights, o_force, fdofs, fweights, fvalues,
-                          step, fixed)
+            _residual_deflection(probe_res, cdofs, cweights, o_force, fdofs, fweights, fvalues, step, o_probe, step)
             for r in range(probe_rows.shape[0]):
-                o_probe[step, r] = fixed[r]
-        if step % every == 0 and support_rows.shape[0] > 0:
-            _fixed_points(support_rows, support_res, eta, cdofs, cweights, o_force, fdofs, fweights, fvalues,
-                          step, fixed)
-            for r in range(support_rows.shape[0]):
-                o_support[r] = max(o_support[r], fixed[r])
+                total = 0.0
+                for j in range(m):
+                    total += probe_rows[r, j] * eta[j]
+                o_probe[step, r] += total
+        if step % every == 0 and n_s > 0:
+            _residual_deflection(support_res, cdofs, cweights, o_force, fdofs, fweights, fvalues, step,
+                                 batch_residual, batched)
+            for j in range(m):
+                batch[batched, j] = eta[j]
+            batched += 1
+            if batched == batch.shape[0]:
+                _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, o_support)
+                batched = 0
+    if batched > 0:
+        _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, o_support)
     return -1
 
 
@@ -238,37 +252,40 @@ def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upre
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _fixed_points(rows, residual, eta, cdofs, cweights, contact_force, fdofs, fweights, fvalues, step, out):
-    """Displacement at fixed points (probes, supports): modes plus the left-out modes'
-    quasi-static deflection under the moving forces. residual is (n_dofs, R), so that the
-    few DOFs under a moving point give contiguous rows."""
-    n_r = rows.shape[0]
-    m = rows.shape[1]
-    for r in range(n_r):
-        out[r] = 0.0
-    for p in range(cdofs.shape[1]):
-        force = contact_force[step, p]
-        for l in range(4):
-            w = cweights[step, p, l] * force
-            dof = cdofs[step, p, l]
-            for r in range(n_r):
-                out[r] += w * residual[dof, r]
-    for f in range(fdofs.shape[1]):
-        for l in range(4):
-            w = fweights[step, f, l] * fvalues[f]
-            dof = fdofs[step, f, l]
-            for r in range(n_r):
-                out[r] += w * residual[dof, r]
-    for r in range(n_r):
+def _residual_deflection(residual, cdofs, cweights, contact_force, fdofs, fweights, fvalues, step, out, row):
+    """out[row] = the left-out modes' quasi-static deflection at fixed points (probes, supports)
+    under the contact and moving forces of ``step``. residual is (n_dofs, R), so that the few
+    DOFs under a moving point give contiguous rows."""
+    for r in range(residual.shape[1]):  # sums in registers, not through out
         total = 0.0
-        for j in range(m):
-            total += rows[r, j] * eta[j]
-        out[r] += total
+        for p in range(cdofs.shape[1]):
+            force = contact_force[step, p]
+            for l in range(4):
+                total += cweights[step, p, l] * force * residual[cdofs[step, p, l], r]
+        for f in range(fdofs.shape[1]):
+            for l in range(4):
+                total += fweights[step, f, l] * fvalues[f] * residual[fdofs[step, f, l], r]
+        out[row, r] = total
 
 
-def allocate_work(m: int, d: int, n_p: int, n_f: int, n_fixed: int):
+@njit(cache=True, fastmath=FASTMATH)
+def _flush_supports(batch, batch_residual, batch_modal, rows_t, count, support_max):
+    """Support displacements of the first ``count`` batched samples, modes (one matrix product,
+    BLAS) plus residual, folded into their running maxima. Batching keeps the support mode
+    shapes, larger than the L1 cache, from evicting the step's working set at every sample."""
+    np.dot(batch[:count], rows_t, batch_modal[:count])
+    for i in range(count):
+        for r in range(support_max.shape[0]):
+            support_max[r] = max(support_max[r], batch_modal[i, r] + batch_residual[i, r])
+
+
+SUPPORT_BATCH = 128  # support samples per matrix product
+
+
+def allocate_work(m: int, d: int, n_p: int, n_f: int, n_supports: int):
     """Scratch arrays for run_steps."""
     return (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, n_p + n_f), m)),
             np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((d, d)), np.zeros((d, d)), np.zeros((d, d)), np.zeros(d),
             np.zeros((n_p, n_p)), np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.zeros((n_p, n_p + 1)),
-            np.zeros(n_fixed))
+            np.zeros((SUPPORT_BATCH, m)), np.zeros((SUPPORT_BATCH, n_supports)),
+            np.zeros((SUPPORT_BATCH, n_supports)))

@@ -67,11 +67,11 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
               _self_flexibility(catenary, blocks, system.forces))
     probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, phi.shape[1])
     probes = (probe_rows, np.ascontiguousarray(probe_res.T))
-    support_arrays = (np.ascontiguousarray(phi[supports[free_supports]]), np.ascontiguousarray(support_res.T))
+    support_arrays = (np.ascontiguousarray(phi[supports[free_supports]].T), np.ascontiguousarray(support_res.T))
     m, d, n_p = len(freqs), len(load_p), system.contacts.count
     state = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
              np.zeros(m), np.zeros(d), np.ones(n_p, dtype=np.bool_))
-    work = _kernel.allocate_work(m, d, n_p, system.forces.count, max(len(system.probe_x), len(free_supports)))
+    work = _kernel.allocate_work(m, d, n_p, system.forces.count, len(free_supports))
     kc = system.contact_stiffness
     every = float(system.support_every)
 
