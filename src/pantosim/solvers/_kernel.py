@@ -80,6 +80,7 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
     every = int(support_every)
     n_s = support_res.shape[1]
     batched = 0
+    sample = (first + every - 1) // every * every  # next sampled step (no division per step)
     kappa = weight * kc
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
     _pantograph_operators(mp, cp, kp, inv_sp, load_p, coef, tq, tv, ta, t0)
@@ -176,7 +177,8 @@ def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, sup
                 for j in range(m):
                     total += probe_rows[r, j] * eta[j]
                 o_probe[step, r] += total
-        if step % every == 0 and n_s > 0:
+        if step == sample and n_s > 0:
+            sample += every
             _residual_deflection(support_res, cdofs, cweights, o_force, fdofs, fweights, fvalues, step,
                                  batch_residual, batched)
             for j in range(m):
@@ -256,16 +258,22 @@ def _residual_deflection(residual, cdofs, cweights, contact_force, fdofs, fweigh
     """out[row] = the left-out modes' quasi-static deflection at fixed points (probes, supports)
     under the contact and moving forces of ``step``. residual is (n_dofs, R), so that the few
     DOFs under a moving point give contiguous rows."""
-    for r in range(residual.shape[1]):  # sums in registers, not through out
-        total = 0.0
-        for p in range(cdofs.shape[1]):
-            force = contact_force[step, p]
-            for l in range(4):
-                total += cweights[step, p, l] * force * residual[cdofs[step, p, l], r]
-        for f in range(fdofs.shape[1]):
-            for l in range(4):
-                total += fweights[step, f, l] * fvalues[f] * residual[fdofs[step, f, l], r]
-        out[row, r] = total
+    n_r = residual.shape[1]
+    for r in range(n_r):
+        out[row, r] = 0.0
+    for p in range(cdofs.shape[1]):  # inner loops run along contiguous rows of residual
+        force = contact_force[step, p]
+        for l in range(4):
+            w = cweights[step, p, l] * force
+            dof = cdofs[step, p, l]
+            for r in range(n_r):
+                out[row, r] += w * residual[dof, r]
+    for f in range(fdofs.shape[1]):
+        for l in range(4):
+            w = fweights[step, f, l] * fvalues[f]
+            dof = fdofs[step, f, l]
+            for r in range(n_r):
+                out[row, r] += w * residual[dof, r]
 
 
 @njit(cache=True, fastmath=FASTMATH)
