@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+import atexit
 import copy
+import os
+import shutil
+import tempfile
 
 import pytest
 
 from pantosim import case_from_dict
+
+# the disk cache of modes goes to a folder of this test session, never the user's; the
+# session's subprocesses (which import this file too) inherit the folder
+if "PANTOSIM_TEST_SESSION_CACHE" not in os.environ:
+    _folder = tempfile.mkdtemp(prefix="pantosim-cache-")
+    os.environ["PANTOSIM_CACHE"] = os.environ["PANTOSIM_TEST_SESSION_CACHE"] = _folder
+    atexit.register(shutil.rmtree, _folder, ignore_errors=True)
 
 BAR = {"bending_stiffness": 1.7e5, "mass_per_length": 8.1}  # ocr-hu2025-1 bar
 

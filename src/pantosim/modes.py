@@ -6,12 +6,10 @@ import numpy as np
 import scipy.linalg
 from scipy.sparse.linalg import eigsh
 
+from .cache import cached, fingerprint
 from .linalg import BandedCholesky
 
 DENSE_LIMIT = 800  # below this many DOFs a dense eigensolver is quicker and exact
-
-
-CACHE_SIZE = 8  # catenaries whose modes are kept in memory (a sweep over speed reuses them)
 FIRST_BATCH = 32
 
 
@@ -19,27 +17,13 @@ def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | Non
     """Lowest modes of ``catenary``: (frequencies Hz (m,), shapes (n_dofs, m), Φᵀ M Φ = I).
 
     Give ``count`` for a fixed number of modes or ``cutoff_hz`` for every mode up to it.
-    Large models use sparse shift-invert Lanczos around zero. Results are cached in memory by
-    the catenary's parameters; treat the returned arrays as read-only.
+    Large models use sparse shift-invert Lanczos around zero. Results are cached (in memory and
+    on disk, see ``cache``) under a fingerprint of the matrices; treat them as read-only.
     """
     if (count is None) == (cutoff_hz is None):
         raise ValueError("give either count or cutoff_hz")
-    return cached(("modes", catenary.structure_key, count, cutoff_hz),
-                  lambda: _compute(catenary, count, cutoff_hz))
-
-
-_CACHE: dict = {}
-
-
-def cached(key, compute):
-    """``compute()``, memoised in a small least-recently-used cache under ``key``."""
-    value = _CACHE.pop(key, None)
-    if value is None:
-        value = compute()
-        while len(_CACHE) >= CACHE_SIZE:
-            _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = value  # most recently used last
-    return value
+    key = ("modes", fingerprint(catenary.stiffness, catenary.mass), count, cutoff_hz)
+    return cached(key, lambda: _compute(catenary, count, cutoff_hz))
 
 
 def _compute(catenary, count, cutoff_hz):

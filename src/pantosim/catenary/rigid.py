@@ -66,13 +66,6 @@ class RigidCatenaryModel:
         return np.maximum(dofs, 0), weights
 
     @property
-    def structure_key(self) -> str:
-        """The parameters that set the matrices (not gravity, wear or support heights, which
-        enter only the static profile): equal keys mean equal modes."""
-        return self.params.model_dump_json(
-            exclude={"gravity", "wear", "support_height_deviations", "support_height_std", "seed"})
-
-    @property
     def element_dofs(self) -> np.ndarray:
         """Dynamic DOFs (n_el, 4) of every element (constrained ones as 0, as in ``locate``)."""
         return np.maximum(self.dynamic_index[beam.element_dofs(len(self.nodes) - 1)], 0)

@@ -15,9 +15,10 @@ import time
 
 import numpy as np
 
+from ..cache import cached, fingerprint
 from ..errors import SimulationDiverged
 from ..integrators import Newmark
-from ..modes import cached, catenary_modes, residual_blocks, residual_columns
+from ..modes import catenary_modes, residual_blocks, residual_columns
 from ..system import System
 from . import _kernel
 from .history import History
@@ -42,7 +43,7 @@ def run(system: System, integrator: Newmark, *, progress=None) -> History:
     unit = np.zeros((len(free_supports), catenary.n_dofs))
     unit[np.arange(len(free_supports)), supports[free_supports]] = 1.0
     blocks, support_res = cached(
-        ("residual", catenary.structure_key, cutoff),
+        ("residual", fingerprint(catenary.stiffness, catenary.mass, catenary.element_dofs, supports), cutoff),
         lambda: (residual_blocks(catenary, freqs, phi, catenary.element_dofs),
                  residual_columns(catenary, freqs, phi, unit)))
     probe_loads = np.zeros((len(system.probe_x), catenary.n_dofs))

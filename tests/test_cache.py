@@ -1,0 +1,61 @@
+"""The cache of modes: a fresh process reads them from disk, damaged files are recomputed."""
+
+import numpy as np
+import pytest
+from conftest import single_span
+
+from pantosim import cache, modes
+from pantosim.case import RigidCatenary
+from pantosim.catenary import build_catenary
+
+
+@pytest.fixture
+def folder(tmp_path, monkeypatch):
+    monkeypatch.setenv("PANTOSIM_CACHE", str(tmp_path))
+    monkeypatch.setattr(cache, "_MEMORY", {})  # as in a fresh process
+    return tmp_path
+
+
+def _model(**catenary):
+    return build_catenary(RigidCatenary(**single_span(n_spans=3, **catenary)))
+
+
+def _no_eigensolver(*args):
+    raise AssertionError("the eigensolver ran although the modes were on disk")
+
+
+def test_second_process_reads_modes_from_disk(folder, monkeypatch):
+    first = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    assert len(list(folder.glob("modes-*.npz"))) == 1
+    monkeypatch.setattr(cache, "_MEMORY", {})
+    monkeypatch.setattr(modes, "_compute", _no_eigensolver)
+    second = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    assert all(np.array_equal(a, b) for a, b in zip(first, second))
+
+
+def test_other_matrices_or_cutoff_are_not_confused(folder, monkeypatch):
+    modes.catenary_modes(_model(), cutoff_hz=200.0)
+    stiffer = modes.catenary_modes(_model(bending_stiffness=2e5), cutoff_hz=200.0)
+    lower = modes.catenary_modes(_model(), cutoff_hz=100.0)
+    assert len(list(folder.glob("modes-*.npz"))) == 3
+    assert lower[0].max() <= 100.0 < stiffer[0].max()
+
+
+def test_damaged_file_is_recomputed_and_replaced(folder, monkeypatch):
+    reference = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    (path,) = folder.glob("modes-*.npz")
+    path.write_bytes(b"not an npz file")
+    monkeypatch.setattr(cache, "_MEMORY", {})
+    again = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    assert np.array_equal(again[0], reference[0])
+    with np.load(path) as data:  # rewritten, readable
+        assert np.array_equal(data["arr_0"], reference[0])
+
+
+def test_disk_cache_can_be_switched_off(tmp_path, monkeypatch):
+    monkeypatch.setenv("PANTOSIM_CACHE", "off")
+    monkeypatch.setattr(cache, "_MEMORY", {})
+    monkeypatch.chdir(tmp_path)
+    modes.catenary_modes(_model(), cutoff_hz=200.0)
+    assert cache.cache_dir() is None
+    assert not list(tmp_path.rglob("*.npz"))
