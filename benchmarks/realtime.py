@@ -12,9 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 CASE = Path(__file__).resolve().parent.parent / "examples" / "paper.toml"
@@ -27,6 +29,7 @@ import pantosim
 from pantosim.system import build_system
 from pantosim.integrators import from_case
 from pantosim.solvers import get_solver
+from pantosim.results import make_result
 import_s = time.perf_counter() - t0
 case = pantosim.load_case(sys.argv[1], json.loads(sys.argv[2]))
 solver, repeats = sys.argv[3], int(sys.argv[4])
@@ -39,14 +42,16 @@ for i in range(repeats):
     t2 = time.perf_counter()
     runs.append({"assemble_s": t1 - t0, "solve_s": t2 - t1, "info": history.info,
                  "simulated_s": float(system.time[-1]), "steps": system.n_steps})
-print(json.dumps({"import_s": import_s, "runs": runs,
+stats = make_result(system, history, solver=solver, wall_time=0.0).summary["pantographs"]
+print(json.dumps({"import_s": import_s, "runs": runs, "stats": stats,
                   "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
-def measure(solver: str, repeats: int) -> dict:
-    # one core: no BLAS worker threads spinning beside the time loop
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+def measure(solver: str, repeats: int, cache: str) -> dict:
+    # one core: no BLAS worker threads spinning beside the time loop; a cache folder of this benchmark's
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
+               PANTOSIM_CACHE=cache)
     out = subprocess.run([sys.executable, "-c", WORKER, str(CASE), json.dumps(OVERRIDES), solver, str(repeats)],
                          check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout)
@@ -60,9 +65,11 @@ def main() -> None:
     args = parser.parse_args()
     if args.cutoff_hz is not None:
         OVERRIDES.append(f"run.mode_cutoff_hz={args.cutoff_hz}")
-    rates = {}
+    rates, stats = {}, {}
+    cache = tempfile.mkdtemp(prefix="pantosim-benchmark-")  # empty: the first run shows the eigensolver
     for solver in args.solvers:
-        result = measure(solver, args.repeats if solver == "modal" else max(1, args.repeats // 2))
+        result = measure(solver, args.repeats if solver == "modal" else max(1, args.repeats // 2), cache)
+        stats[solver] = result["stats"]
         runs = result["runs"]
         sim = runs[0]["simulated_s"]
         total = statistics.median(r["assemble_s"] + r["solve_s"] for r in runs)
@@ -84,13 +91,21 @@ def main() -> None:
         print(f"  end-to-end rate        {sim / total:8.2f} simulated s per wall s (assemble + solve)")
         rates[solver] = sim / total
     if "modal" in args.solvers:
-        fresh = measure("modal", 1)
-        print(f"fresh process: import {fresh['import_s']:.2f} s, first kernel call "
-              f"{fresh['runs'][0]['info']['first_call_s']:.3f} s (numba cache), modes + residual "
-              f"{fresh['runs'][0]['info']['modal_setup_s']:.2f} s")
+        fresh = measure("modal", 1, cache)  # a second process: kernel from numba's cache, modes from disk
+        run = fresh["runs"][0]
+        info = run["info"]
+        start = fresh["import_s"] + run["assemble_s"] + info["modal_setup_s"] + info["first_call_s"]
+        print(f"second process: import {fresh['import_s']:.2f} s, assemble {run['assemble_s']:.2f} s, "
+              f"modes + residual {info['modal_setup_s']:.2f} s (disk cache), first kernel call "
+              f"{info['first_call_s']:.3f} s (numba cache): time loop starts after {start:.2f} s")
+    shutil.rmtree(cache, ignore_errors=True)
     if "modal" in rates and "direct" in rates:
         print(f"ratio modal/direct, end to end: {rates['modal'] / rates['direct']:.1f}x; "
               f"modal loop vs direct: {rates['modal loop'] / rates['direct']:.0f}x")
+        print("agreement, modal vs direct (filtered contact force, % of the direct value):")
+        for m, d in zip(stats["modal"], stats["direct"]):
+            diffs = ", ".join(f"{key} {100 * (m[key] - d[key]) / abs(d[key]):+.3f}" for key in ("mean", "std", "max"))
+            print(f"  {d['name']:10s} {diffs}")
 
 
 if __name__ == "__main__":

@@ -5,15 +5,18 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from . import __version__
 from ._atomic import write_atomic, write_text_atomic
 from .solvers.history import History
 from .statistics import force_statistics, lowpass
 from .system import System
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 UNITS = {
     "time": "s",
@@ -133,6 +136,8 @@ def make_result(system: System, history: History, *, solver: str, wall_time: flo
     }
 
     dims_pt = ("pantograph", "time")
+    import xarray as xr  # on use: xarray and pandas take half a second to import
+
     dataset = xr.Dataset(
         {
             "contact_force": (dims_pt, force),

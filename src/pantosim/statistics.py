@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 
 FILTER_ORDER = 4
 
 
 def lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
     """Zero-phase Butterworth low-pass along axis 0 (order 4, run forward and backward)."""
+    # imported on use: scipy.signal takes most of a second to import and a run starts without it
+    from scipy.signal import butter, sosfiltfilt
+
     sos = butter(FILTER_ORDER, cutoff_hz, btype="low", fs=1.0 / dt, output="sos")
     return sosfiltfilt(sos, signal, axis=0)
 
