@@ -2,7 +2,10 @@
 
 With DOFs numbered along the line, the catenary's stiffness and the direct solver's effective
 matrix are banded (bandwidth 3 for the rigid bar), so LAPACK's banded Cholesky factors them in
-O(n) and solves many right-hand sides at a time at a fraction of a general sparse LU's cost.
+O(n). LAPACK's banded solve then takes the right-hand sides one column at a time, at about
+0.1 ms per column here; the static rise of the working height needs a thousand columns and
+the direct solver a few at every step, so the substitutions run compiled, along the rows of a
+row-major block (all columns of one row together).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
+from numba import njit
 
 
 def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
@@ -22,11 +26,38 @@ def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
 
 
 class BandedCholesky:
-    """Cholesky factor of a symmetric positive-definite sparse matrix in banded storage."""
+    """Cholesky factor UᵀU of a symmetric positive-definite sparse matrix, in banded storage."""
 
     def __init__(self, matrix: sp.spmatrix):
         self.factor = scipy.linalg.cholesky_banded(banded_upper(matrix), lower=False)
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """matrix⁻¹ · rhs for a vector or an (n, k) block of right-hand sides."""
-        return scipy.linalg.cho_solve_banded((self.factor, False), rhs, check_finite=False)
+        """matrix⁻¹ · rhs for a vector (n,) or a block (n, k) of right-hand sides."""
+        block = np.array(rhs, dtype=float, order="C", ndmin=2)
+        if block.shape[0] != self.factor.shape[1]:
+            block = block.reshape(self.factor.shape[1], -1)
+        _substitute(self.factor, block)
+        return block.reshape(np.shape(rhs))
+
+
+@njit(cache=True)
+def _substitute(bands, x):
+    """x ← (UᵀU)⁻¹ x in place: forward with Uᵀ, then back with U. bands[u + i − j, j] = U[i, j]."""
+    u = bands.shape[0] - 1
+    n, k = x.shape
+    for j in range(n):  # Uᵀ y = b
+        for i in range(max(0, j - u), j):
+            c = bands[u + i - j, j]
+            for col in range(k):
+                x[j, col] -= c * x[i, col]
+        pivot = 1.0 / bands[u, j]
+        for col in range(k):
+            x[j, col] *= pivot
+    for i in range(n - 1, -1, -1):  # U x = y
+        for j in range(i + 1, min(n, i + u + 1)):
+            c = bands[u + i - j, j]
+            for col in range(k):
+                x[i, col] -= c * x[j, col]
+        pivot = 1.0 / bands[u, i]
+        for col in range(k):
+            x[i, col] *= pivot
