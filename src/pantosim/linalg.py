@@ -44,20 +44,24 @@ class BandedCholesky:
 def _substitute(bands, x):
     """x ← (UᵀU)⁻¹ x in place: forward with Uᵀ, then back with U. bands[u + i − j, j] = U[i, j]."""
     u = bands.shape[0] - 1
-    n, k = x.shape
+    n = x.shape[0]
     for j in range(n):  # Uᵀ y = b
         for i in range(max(0, j - u), j):
-            c = bands[u + i - j, j]
-            for col in range(k):
-                x[j, col] -= c * x[i, col]
-        pivot = 1.0 / bands[u, j]
-        for col in range(k):
-            x[j, col] *= pivot
+            _subtract_row(x, j, i, bands[u + i - j, j])
+        _scale_row(x, j, 1.0 / bands[u, j])
     for i in range(n - 1, -1, -1):  # U x = y
         for j in range(i + 1, min(n, i + u + 1)):
-            c = bands[u + i - j, j]
-            for col in range(k):
-                x[i, col] -= c * x[j, col]
-        pivot = 1.0 / bands[u, i]
-        for col in range(k):
-            x[i, col] *= pivot
+            _subtract_row(x, i, j, bands[u + i - j, j])
+        _scale_row(x, i, 1.0 / bands[u, i])
+
+
+@njit(cache=True, inline="always")
+def _subtract_row(x, row, other, factor):
+    for col in range(x.shape[1]):
+        x[row, col] -= factor * x[other, col]
+
+
+@njit(cache=True, inline="always")
+def _scale_row(x, row, factor):
+    for col in range(x.shape[1]):
+        x[row, col] *= factor
