@@ -168,8 +168,13 @@ def _workers(pid: int) -> list[int]:
     return found
 
 
+# cases that last a second or two (the direct solver), so that a study can be cut midway
+# however fast the modal solver gets
+SLOW_BASE = BASE.replace("dt = 1e-3", 'dt = 2e-4\nsolver = "direct"')
+
+
 def test_killed_worker_keeps_finished_cases_and_rerun_completes(tmp_path):
-    (tmp_path / "base.toml").write_text(BASE.replace("dt = 1e-3", "dt = 2e-4"))
+    (tmp_path / "base.toml").write_text(SLOW_BASE)
     speeds = [40, 50, 60, 70, 80, 90]
     study_path = tmp_path / "study.toml"
     study_path.write_text(f'base = "base.toml"\n[sweep]\n"run.speed_kmh" = {speeds}\n')
@@ -198,7 +203,7 @@ def test_killed_worker_keeps_finished_cases_and_rerun_completes(tmp_path):
 
 
 def test_ctrl_c_keeps_finished_cases(tmp_path):
-    (tmp_path / "base.toml").write_text(BASE.replace("dt = 1e-3", "dt = 2e-4"))
+    (tmp_path / "base.toml").write_text(SLOW_BASE)
     study_path = tmp_path / "study.toml"
     study_path.write_text('base = "base.toml"\n[sweep]\n"run.speed_kmh" = [40, 50, 60, 70, 80, 90, 100, 110]\n')
     out = tmp_path / "out"
