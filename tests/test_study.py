@@ -209,9 +209,12 @@ def test_ctrl_c_keeps_finished_cases(tmp_path):
     out = tmp_path / "out"
     command = [sys.executable, "-m", "pantosim", "study", str(study_path), "--out", str(out), "--workers", "2",
                "--quiet"]
-    # a new session, so that SIGINT reaches the study and its workers as a terminal's Ctrl-C does
+    # a new session, so that SIGINT reaches the study and its workers as a terminal's Ctrl-C does;
+    # SIGINT back to its default there, as in a terminal, though this test may run in the
+    # background of a non-interactive shell, which ignores SIGINT and passes that on
     with subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True) as proc:
+                          stderr=subprocess.PIPE, text=True,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)) as proc:
         deadline = time.time() + 240
         while time.time() < deadline and len(list((out / "cases").glob("*/summary.json"))) < 2:
             time.sleep(0.05)
