@@ -1,5 +1,7 @@
 """The cache of modes: a fresh process reads them from disk, damaged files are recomputed."""
 
+import os
+
 import numpy as np
 import pytest
 from conftest import single_span
@@ -59,3 +61,13 @@ def test_disk_cache_can_be_switched_off(tmp_path, monkeypatch):
     modes.catenary_modes(_model(), cutoff_hz=200.0)
     assert cache.cache_dir() is None
     assert not list(tmp_path.rglob("*.npz"))
+
+
+def test_disk_cache_keeps_the_most_recent_files_within_its_limit(folder, monkeypatch):
+    modes.catenary_modes(_model(), cutoff_hz=200.0)
+    (first,) = folder.glob("modes-*.npz")
+    monkeypatch.setattr(cache, "DISK_LIMIT", int(1.5 * first.stat().st_size))  # room for one file
+    os.utime(first, (1.0, 1.0))  # long unused
+    modes.catenary_modes(_model(bending_stiffness=2e5), cutoff_hz=200.0)
+    remaining = list(folder.glob("modes-*.npz"))
+    assert len(remaining) == 1 and remaining[0] != first

@@ -207,14 +207,15 @@ def test_ctrl_c_keeps_finished_cases(tmp_path):
     study_path = tmp_path / "study.toml"
     study_path.write_text('base = "base.toml"\n[sweep]\n"run.speed_kmh" = [40, 50, 60, 70, 80, 90, 100, 110]\n')
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "pantosim", "study", str(study_path), "--out", str(out), "--workers", "2",
+    # `python -m pantosim`, with Python's Ctrl-C handling restored as under a terminal: run in the
+    # background of a non-interactive shell, this test inherits SIGINT ignored, and so would it
+    as_terminal = ("import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                   "runpy.run_module('pantosim', run_name='__main__', alter_sys=True)")
+    command = [sys.executable, "-c", as_terminal, "study", str(study_path), "--out", str(out), "--workers", "2",
                "--quiet"]
-    # a new session, so that SIGINT reaches the study and its workers as a terminal's Ctrl-C does;
-    # SIGINT back to its default there, as in a terminal, though this test may run in the
-    # background of a non-interactive shell, which ignores SIGINT and passes that on
+    # a new session, so that SIGINT reaches the study and its workers as a terminal's Ctrl-C does
     with subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True,
-                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)) as proc:
+                          stderr=subprocess.PIPE, text=True) as proc:
         deadline = time.time() + 240
         while time.time() < deadline and len(list((out / "cases").glob("*/summary.json"))) < 2:
             time.sleep(0.05)

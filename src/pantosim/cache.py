@@ -5,13 +5,16 @@ it is kept under a fingerprint of those matrices: in a small in-memory LRU cache
 ``.npz`` file in the cache folder, so that a second run of the same line (or a study worker)
 skips the eigensolver. The folder is ``$PANTOSIM_CACHE`` if set (``off`` disables the disk
 cache), else ``$XDG_CACHE_HOME/pantosim`` or ``~/.cache/pantosim``. Files are written
-atomically; an unreadable one is computed again and replaced.
+atomically; an unreadable one is computed again and replaced. The folder is kept under
+DISK_LIMIT bytes by deleting the least recently used files, so that a Monte Carlo study over
+stiffnesses (new matrices in every case) cannot fill the disk.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,6 +24,7 @@ import scipy.sparse as sp
 from ._atomic import write_atomic
 
 MEMORY_SIZE = 8  # entries kept in memory (a sweep over speed or tolerances reuses them)
+DISK_LIMIT = 2**30  # bytes of cache files kept on disk
 FORMAT = "1"  # bump when the meaning of a cached value changes
 
 _MEMORY: dict = {}
@@ -81,8 +85,10 @@ def _from_disk(key: tuple):
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
-            return tuple(data[f"arr_{i}"] for i in range(len(data.files)))
-    except (OSError, ValueError, KeyError, EOFError):
+            value = tuple(data[f"arr_{i}"] for i in range(len(data.files)))
+        os.utime(path)  # recently used: pruned last
+        return value
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         return None  # damaged or foreign: computed again and rewritten
 
 
@@ -97,5 +103,23 @@ def _to_disk(key: tuple, value: tuple) -> None:
 
     try:
         write_atomic(path, write)
+        _prune(path.parent)
     except OSError:
         pass  # a read-only or full cache folder only costs the recomputation
+
+
+def _prune(folder: Path) -> None:
+    """Delete the least recently used cache files until the rest fit in DISK_LIMIT."""
+    entries = []
+    for path in folder.glob("*.npz"):
+        try:
+            stat = path.stat()
+        except OSError:
+            continue  # removed meanwhile by another process
+        entries.append((stat.st_mtime, stat.st_size, path))
+    total = sum(size for _, size, _ in entries)
+    for _, size, path in sorted(entries):
+        if total <= DISK_LIMIT:
+            break
+        path.unlink(missing_ok=True)
+        total -= size
