@@ -1,4 +1,5 @@
-"""Penalty contact: the active-set rule, and the mean force in slow steady running."""
+"""Penalty contact: the active-set rule, the mean force in slow steady running, and the working
+height that sets it."""
 
 import itertools
 
@@ -6,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import BAR, make_case
 
+import pantosim.system as system_module
 from pantosim import simulate
 from pantosim.contact import resolve_active_set
 
@@ -70,11 +72,10 @@ def test_working_height_from_samples_matches_every_step(monkeypatch):
     pantos = [{"name": "leading", "preset": "DSA380", "uplift": {"static": 120.0}},
               {"name": "trailing", "preset": "DSA380", "offset": -13.0, "uplift": {"static": 120.0}}]
     case = make_case(LINE, pantos, {"speed_kmh": 20.0, "dt": 1e-3, "skip_spans": 1})
-    import pantosim.system as system_module
     sampled = system_module.build_system(case)  # the default sample count
     default = system_module.COMPLIANCE_SAMPLES
     monkeypatch.setattr(system_module, "COMPLIANCE_SAMPLES", 10**7)  # every step in the window
     exact = system_module.build_system(case)
     assert 5 * default < exact.n_steps < 10**7 / 2  # the default really samples, the reference does not
-    # 2.5e-8 m is 0.002 N of mean force at k_c = 82 300 N/m; a plain mean of the samples is off by ~1e-6 m
+    # 2.5e-8 m is 0.002 N of mean force at k_c = 82 300 N/m; a plain mean of the samples was 1.5e-5 m off
     assert np.abs(sampled.working_height - exact.working_height).max() < 2.5e-8

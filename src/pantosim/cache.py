@@ -35,7 +35,7 @@ def fingerprint(*parts: sp.spmatrix | np.ndarray) -> str:
     digest = hashlib.sha256()
     for part in parts:
         if sp.issparse(part):
-            csr = sp.csr_matrix(part)
+            csr = sp.csr_matrix(part, copy=True)  # sorting must not touch the caller's matrix
             csr.sort_indices()
             arrays = (csr.indptr, csr.indices, csr.data)
         else:
