@@ -27,10 +27,10 @@ def brute_force(h, d0, kappa):
     raise AssertionError("no consistent set")
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
 @pytest.mark.parametrize("seed", range(20))
-def test_active_set_matches_enumeration(seed):
+def test_active_set_matches_enumeration(seed, n):
     rng = np.random.default_rng(seed)
-    n = 4
     b = rng.normal(size=(n, n))
     h = b @ b.T * 1e-5  # positive semi-definite sensitivities, m/N
     d0 = rng.normal(scale=1e-3, size=n)
