@@ -77,5 +77,5 @@ def test_working_height_from_samples_matches_every_step(monkeypatch):
     monkeypatch.setattr(system_module, "COMPLIANCE_SAMPLES", 10**7)  # every step in the window
     exact = system_module.build_system(case)
     assert 5 * default < exact.n_steps < 10**7 / 2  # the default really samples, the reference does not
-    # 2.5e-8 m is 0.002 N of mean force at k_c = 82 300 N/m; a plain mean of the samples was 1.5e-5 m off
+    # 2.5e-8 m is at most 0.002 N of mean force (k_c = 82 300 N/m); a plain mean of the samples was 1.5e-5 m off
     assert np.abs(sampled.working_height - exact.working_height).max() < 2.5e-8
