@@ -87,7 +87,7 @@ BAD = {
     "typo": (replace("n_spans = 4", "n_span = 4"), "catenary.n_span", "unknown key"),
     "missing": (replace("speed_kmh = 100.0", ""), "run.speed_kmh", "missing"),
     "negative mass": (replace('preset = "DSA380"\nuplift', 'preset = "DSA380"\nmasses = [-7.0, 6.0, 5.8]\nuplift'),
-                      "pantographs[0].masses[0]", "greater than 0"),
+                      "pantographs.leading.masses[0]", "greater than 0"),
     "wrong type": (replace("n_spans = 4", 'n_spans = "four"'), "catenary.n_spans", "integer"),
     "unknown preset": (replace('preset = "seed-ac-rigid"', 'preset = "nope"'), "catenary.preset", "available"),
     "element too long": (replace("element_length = 0.4", "element_length = 9.0"), "catenary.element_length",
@@ -100,13 +100,34 @@ BAD = {
     "no window": (replace("skip_spans = 1", "skip_spans = 2"), "run.skip_spans", "no analysis window"),
     "bad end condition": (replace("n_spans = 4", 'n_spans = 4\nends = "hinged"'), "catenary.ends", "free"),
     "chain lengths": (replace('preset = "DSA380"\nuplift', 'preset = "DSA380"\ndampings = [1.0]\nuplift'),
-                      "pantographs[0]", "equal"),
+                      "pantographs.leading", "equal"),
     "deviations count": (replace("n_spans = 4", "n_spans = 4\nsupport_height_deviations = [0.0, 0.0]"),
                          "catenary.support_height_deviations", "one value per support"),
     "duplicate names": (replace("offset = -9.0", 'offset = -9.0\nname = "leading"'), "pantographs[1].name",
                         "used twice"),
     "hht alpha": (replace("dt = 5e-4", 'dt = 5e-4\nintegrator = "hht"\nhht_alpha = -0.5'), "run.hht_alpha",
                   "greater than or equal"),
+    "hht alpha with newmark": (replace("dt = 5e-4", "dt = 5e-4\nhht_alpha = -0.1"), "run.hht_alpha",
+                               "integrator is 'newmark'"),
+    "misspelt key": (replace("n_spans = 4", "n_spans = 4\nbending_stifness = 1e5"), "catenary.bending_stifness",
+                     "did you mean bending_stiffness?"),
+    "duplicate probes": (replace("probes = [16.0]", "probes = [16.0, 8.0, 16.0]"), "run.probes[2]", "given twice"),
+    "heads too close": (replace("offset = -9.0", "offset = -0.3"), "pantographs.leading.offset",
+                        "their heads need at least 0.6 m"),
+    "negative uplift": (replace("static = 90.0 }", "static = -90.0 }"), "pantographs.trailing.uplift.static",
+                        "greater than 0"),
+    "negative aero": (replace("aero = 0.00097", "aero = -0.01"), "pantographs.leading.uplift.aero",
+                      "greater than or equal to 0"),
+    "speed and profile": (replace("speed_kmh = 100.0", "speed_kmh = 100.0\nspeed_profile = [[0.0, 80.0]]"),
+                          "run.speed_kmh", "not both"),
+    "profile not increasing": (replace("speed_kmh = 100.0", "speed_profile = [[10.0, 80.0], [5.0, 90.0]]"),
+                               "run.speed_profile", "increase strictly"),
+    "half a harmonic": (replace("offset = -9.0", "offset = -9.0\nbase_motion = { amplitude = 1e-3 }"),
+                        "pantographs.trailing.base_motion", "needs both amplitude and frequency_hz"),
+    "cut-off below the first mode": (replace("dt = 5e-4", "dt = 5e-4\nmode_cutoff_hz = 0.01"), "run.mode_cutoff_hz",
+                                     "no catenary mode lies below"),
+    "unknown catenary type": (replace('preset = "seed-ac-rigid"', 'preset = "seed-ac-rigid"\ntype = "flexi"'),
+                              "catenary", "unknown type 'flexi'"),
     "not toml": (VALID + "\n[run\n", None, "not valid TOML"),
 }
 
@@ -123,6 +144,20 @@ def test_bad_input_is_rejected_with_file_key_and_reason(name, tmp_case):
         assert f": {key}:" in result.output
     assert reason in result.output
     assert not (path.parent / "out").exists()  # nothing half-written
+
+
+def test_every_problem_is_reported_at_once(tmp_case):
+    text = replace("n_spans = 4", "n_spans = 0\nbending_stifness = 1e5")
+    text = text.replace("static = 90.0 }", "static = -1.0 }").replace("dt = 5e-4", "dt = -5e-4")
+    path = tmp_case(text)
+    result = invoke("run", path, "--quiet")
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.startswith(str(path))]
+    keys = [line.removeprefix(f"{path}: ").split(":")[0] for line in lines]
+    assert sorted(keys) == sorted(["catenary.n_spans", "catenary.bending_stifness",
+                                   "pantographs.trailing.uplift.static", "run.dt"]), result.output
+    assert "4 problems" in result.output
+    assert "required key is missing" not in result.output  # the misspelt key is not also "missing"
 
 
 def test_missing_file_and_bad_override(tmp_path, tmp_case):

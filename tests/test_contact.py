@@ -8,7 +8,7 @@ import pytest
 from conftest import BAR, make_case
 
 import pantosim.system as system_module
-from pantosim import simulate
+from pantosim import Simulator, simulate
 from pantosim.contact import resolve_active_set
 
 
@@ -37,7 +37,7 @@ def test_active_set_matches_enumeration(seed, n):
     kappa = 8e4
     active = rng.random(n) < 0.5  # arbitrary start
     c, gap = np.zeros(n), np.zeros(n)
-    assert resolve_active_set(h, d0, kappa, active, c, gap, np.zeros((n, n + 1))) > 0
+    assert resolve_active_set(h, d0, np.full(n, kappa), active, c, gap, np.zeros((n, n + 1))) > 0
     expected_active, expected_gap = brute_force(h, d0, kappa)
     assert np.array_equal(active, expected_active)
     assert np.allclose(gap, expected_gap, rtol=1e-10, atol=1e-15)
@@ -67,15 +67,28 @@ def test_mean_contact_force_is_uplift_in_slow_running(preset):
         assert summary["pantographs"][0]["std"] > 0.5
 
 
-def test_working_height_from_samples_matches_every_step(monkeypatch):
+@pytest.mark.parametrize("solver", ["direct", "modal"])
+def test_working_height_from_samples_matches_every_step(monkeypatch, solver):
     # the static rise is sampled; its mean over the window must match the mean over every step
     pantos = [{"name": "leading", "preset": "DSA380", "uplift": {"static": 120.0}},
               {"name": "trailing", "preset": "DSA380", "offset": -13.0, "uplift": {"static": 120.0}}]
     case = make_case(LINE, pantos, {"speed_kmh": 20.0, "dt": 1e-3, "skip_spans": 1})
-    sampled = system_module.build_system(case)  # the default sample count
+    sampled = Simulator(case, solver=solver)  # the default sample count
     default = system_module.COMPLIANCE_SAMPLES
     monkeypatch.setattr(system_module, "COMPLIANCE_SAMPLES", 10**7)  # every step in the window
-    exact = system_module.build_system(case)
+    exact = Simulator(case, solver=solver)
     assert 5 * default < exact.n_steps < 10**7 / 2  # the default really samples, the reference does not
     # 2.5e-8 m is at most 0.002 N of mean force (k_c = 82 300 N/m); a plain mean of the samples was 1.5e-5 m off
-    assert np.abs(sampled.working_height - exact.working_height).max() < 2.5e-8
+    error = np.abs(sampled.system.working_height - exact.system.working_height).max()
+    assert error < 2.5e-8
+
+
+def test_modal_working_height_is_the_modal_static_solution():
+    # the modal solver sets the working height from its own statics (modes + residual band);
+    # it must agree with the exact banded solve of the direct solver
+    pantos = [{"name": "leading", "preset": "DSA380", "uplift": {"static": 120.0}},
+              {"name": "trailing", "preset": "DSA380", "offset": -2.0, "uplift": {"static": 120.0}}]
+    case = make_case(LINE, pantos, {"speed_kmh": 20.0, "dt": 1e-3, "skip_spans": 1})
+    direct = Simulator(case, solver="direct").system.working_height
+    modal = Simulator(case, solver="modal").system.working_height
+    assert np.abs(direct - modal).max() < 2.5e-8

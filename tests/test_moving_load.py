@@ -4,10 +4,7 @@ import numpy as np
 import pytest
 from conftest import BAR, make_case, single_span
 
-from pantosim import simulate
-from pantosim.integrators import from_case
-from pantosim.solvers import direct
-from pantosim.system import build_system
+from pantosim import Simulator, simulate
 
 P = 1000.0  # N, upward
 L = 8.0
@@ -45,18 +42,21 @@ def test_undamped_moving_force_energy_equals_work_done():
                 "gravity": False, "suspension": {"mass": 25.68, "stiffness": 3.78e7}}
     case = make_case(catenary, [{"name": "load", "model": "force", "uplift": {"static": P}}],
                      {"speed_kmh": 150.0, "dt": 1e-4, "skip_spans": 0})
-    system = build_system(case)
-    m, k = system.mass, system.stiffness
+    sim = Simulator(case, solver="direct")
+    stepper = sim._stepper  # the full-system state, step by step
+    m, k = stepper.mass, stepper.stiffness
     energy, work, previous = [], [0.0], {}
-
-    def observe(step, u, v):
+    while True:
+        state = sim.get_state().solver_state
+        u, v = state.u, state.v
         energy.append(0.5 * v @ (m @ v) + 0.5 * u @ (k @ u))
-        force = system.force_vectors(step)
+        force = stepper._load(sim._chunk(sim.step, sim.step + 1), 0)
         if previous:
             work.append(work[-1] + 0.5 * (force + previous["f"]) @ (u - previous["u"]))
         previous.update(u=u.copy(), f=force)
-
-    direct.run(system, from_case(case.run), observer=observe)
+        if sim.done:
+            break
+        sim.advance(steps=1)
     balance = np.array(energy) - energy[0] - np.array(work)
     assert max(energy) > 10 * energy[0]  # the force did real work on the bar
     assert np.abs(balance).max() < 1e-9 * max(energy)

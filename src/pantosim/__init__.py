@@ -4,6 +4,8 @@ Public API:
 
 - ``load_case(path, overrides=None) -> Case``: read and validate a TOML case file.
 - ``simulate(case, *, solver=None, progress=None) -> Result``: run it.
+- ``Simulator(case)``: the stepping simulator (``advance``, ``get_state``/``set_state``,
+  ``set_speed``, ``set_base``, ``result``).
 - ``Result``: ``.dataset`` (xarray), ``.summary`` (dict of summary.json), ``.save(dir)``.
 - ``CaseError``, ``SimulationDiverged``: the errors callers should expect.
 """
@@ -19,12 +21,15 @@ from .case import Case, case_from_dict, load_case
 from .errors import CaseError, SimulationDiverged
 from .results import Result
 from .simulation import simulate
+from .simulator import Simulator, SimulatorState
 
 __all__ = [
     "Case",
     "CaseError",
     "Result",
     "SimulationDiverged",
+    "Simulator",
+    "SimulatorState",
     "__version__",
     "case_from_dict",
     "load_case",

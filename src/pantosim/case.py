@@ -7,10 +7,12 @@ x runs along the track from the first support at x = 0.
 from __future__ import annotations
 
 import copy
+import difflib
+import itertools
 import math
 import tomllib
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Union, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -81,18 +83,70 @@ class RigidCatenary(_Strict):
     def end_conditions(self) -> tuple[EndCondition, EndCondition]:
         return (self.ends, self.ends) if isinstance(self.ends, str) else tuple(self.ends)
 
+    @property
+    def extent(self) -> tuple[float, float]:
+        """x of the line's first and last point, m."""
+        return 0.0, self.length
+
+    def window(self, skip_spans: int) -> tuple[float, float]:
+        """The line less ``skip_spans`` spans at each end, m."""
+        return skip_spans * self.span, self.length - skip_spans * self.span
+
+    def problems(self) -> list[tuple[str, str]]:
+        """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
+        found = []
+        if self.element_length > self.span:
+            found.append(("element_length", f"element_length {self.element_length} m is longer than the span "
+                                            f"{self.span} m"))
+        n_supports = self.n_spans + 1
+        if self.support_height_deviations is not None and len(self.support_height_deviations) != n_supports:
+            found.append(("support_height_deviations", f"needs one value per support ({n_supports}), got "
+                                                       f"{len(self.support_height_deviations)}"))
+        for i, pm in enumerate(self.point_masses):
+            if pm.offset > self.length:
+                found.append((f"point_masses[{i}].offset", f"offset {pm.offset} m lies beyond the line's end "
+                                                           f"({self.length} m)"))
+        return found
+
 
 # --------------------------------------------------------------------------- pantographs
 
 
 class Uplift(_Strict):
-    """Uplift law F0(v) = static + aero·v², v in km/h, N."""
+    """Uplift law F0(v) = static + aero·v², v in km/h, N. Both terms push up (never negative)."""
 
-    static: FiniteFloat  # N
-    aero: FiniteFloat = 0.0  # N/(km/h)²
+    static: PositiveFloat  # N
+    aero: NonNegativeFloat = 0.0  # N/(km/h)²
 
-    def force(self, speed_kmh: float) -> float:
+    def force(self, speed_kmh):
+        """F0 at ``speed_kmh`` (a number or an array), N."""
         return self.static + self.aero * speed_kmh**2
+
+
+class BaseMotion(_Strict):
+    """Vertical motion of the car body under a pantograph (the lowest spring's far end), m.
+
+    Either a harmonic z = amplitude·sin(2π·frequency_hz·t + phase_deg) or a ``table`` of
+    [time s, displacement m] rows, linear between rows and held at its end values.
+    """
+
+    amplitude: FiniteFloat | None = None  # m
+    frequency_hz: PositiveFloat | None = None  # Hz
+    phase_deg: FiniteFloat = 0.0  # degrees
+    table: list[tuple[NonNegativeFloat, FiniteFloat]] | None = None  # [[t s, z m], ...]
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> BaseMotion:
+        harmonic = self.amplitude is not None or self.frequency_hz is not None
+        if harmonic == (self.table is not None):
+            raise ValueError("give either amplitude and frequency_hz (a harmonic) or a table of [time, z] rows")
+        if harmonic and (self.amplitude is None or self.frequency_hz is None):
+            raise ValueError("a harmonic base motion needs both amplitude and frequency_hz")
+        if self.table is not None:
+            times = [row[0] for row in self.table]
+            if len(times) < 2 or any(b <= a for a, b in itertools.pairwise(times)):
+                raise ValueError("the table needs at least two rows with strictly increasing times")
+        return self
 
 
 class Pantograph(_Strict):
@@ -105,6 +159,9 @@ class Pantograph(_Strict):
     stiffnesses: list[PositiveFloat] | None = None  # N/m, k_i joins mass i to i+1, last to car
     dampings: list[NonNegativeFloat] | None = None  # N·s/m, like stiffnesses
     uplift: Uplift
+    strips: list[FiniteFloat] = Field(default=[0.0], min_length=1)  # m, collector strips along x
+    head_length: PositiveFloat = 0.6  # m, the head's extent along the track (for spacing checks)
+    base_motion: BaseMotion | None = None
     preset: str | None = None
     citation: str | None = None
 
@@ -113,6 +170,8 @@ class Pantograph(_Strict):
         chain = {"masses": self.masses, "stiffnesses": self.stiffnesses, "dampings": self.dampings}
         if self.model == "force":
             given = [k for k, v in chain.items() if v is not None]
+            if self.base_motion is not None:
+                given.append("base_motion")
             if given:
                 raise ValueError(f"a 'force' pantograph has no {', '.join(given)}")
             return self
@@ -122,11 +181,16 @@ class Pantograph(_Strict):
         lengths = {k: len(v) for k, v in chain.items()}
         if len(set(lengths.values())) != 1 or lengths["masses"] == 0:
             raise ValueError(f"masses, stiffnesses and dampings must have one equal, non-zero length; got {lengths}")
+        if len(set(self.strips)) != len(self.strips):
+            raise ValueError("strips must be at distinct positions")
+        if max(self.strips) - min(self.strips) > self.head_length:
+            raise ValueError(f"the strips span {max(self.strips) - min(self.strips):g} m, more than "
+                             f"head_length {self.head_length:g} m")
         return self
 
 
 class Contact(_Strict):
-    """Penalty contact, F = k_c·max(0, δ)."""
+    """Penalty contact, F = k_c·max(0, δ): k_c for the whole head, shared equally by its strips."""
 
     stiffness: PositiveFloat = 82300.0  # N/m, the literature's value (see parameters.md)
 
@@ -134,7 +198,8 @@ class Contact(_Strict):
 class Run(_Strict):
     """How to run: speed, time step, solver, window and probes."""
 
-    speed_kmh: PositiveFloat
+    speed_kmh: PositiveFloat | None = None  # constant speed, km/h
+    speed_profile: list[tuple[FiniteFloat, PositiveFloat]] | None = None  # [[x m, km/h], ...]
     dt: PositiveFloat = 1e-4  # s
     solver: Literal["direct", "modal"] = "modal"
     integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
@@ -146,10 +211,33 @@ class Run(_Strict):
     filter_hz: PositiveFloat = 20.0  # low-pass cut-off for statistics (EN 50317/50318)
     mode_cutoff_hz: PositiveFloat = 150.0  # modal solver: keep catenary modes up to here, Hz
 
+    def problems(self) -> list[tuple[str, str]]:
+        """Combinations of keys that the types cannot check: (key below run, reason) pairs."""
+        found = []
+        if self.speed_kmh is None and self.speed_profile is None:
+            found.append(("speed_kmh", "required key is missing (or give speed_profile = [[x m, km/h], ...])"))
+        if self.speed_kmh is not None and self.speed_profile is not None:
+            found.append(("speed_kmh", "give speed_kmh (constant) or speed_profile, not both"))
+        if self.speed_profile is not None:
+            xs = [row[0] for row in self.speed_profile]
+            if any(b <= a for a, b in itertools.pairwise(xs)):
+                found.append(("speed_profile", "positions must increase strictly"))
+        if "hht_alpha" in self.model_fields_set and self.integrator != "hht":
+            found.append(("hht_alpha", f"is given but integrator is {self.integrator!r}, not \"hht\""))
+        return found
+
+    @property
+    def reference_speed_kmh(self) -> float:
+        """The constant speed, or the profile's first speed, km/h."""
+        return self.speed_kmh if self.speed_kmh is not None else self.speed_profile[0][1]
+
     @property
     def speed(self) -> float:
-        """Speed in m/s."""
-        return self.speed_kmh / 3.6
+        """Reference speed in m/s (the constant speed, or the profile's first)."""
+        return self.reference_speed_kmh / 3.6
+
+
+CatenarySection = Annotated[Union[RigidCatenary], Field(discriminator="type")]  # noqa: UP007 - more types to come
 
 
 class Case(_Strict):
@@ -157,7 +245,7 @@ class Case(_Strict):
 
     title: str = ""
     description: str = ""
-    catenary: RigidCatenary
+    catenary: CatenarySection
     pantographs: list[Pantograph] = Field(min_length=1)
     contact: Contact = Contact()
     run: Run
@@ -171,19 +259,23 @@ class Case(_Strict):
     def travel(self) -> tuple[float, float]:
         """(start, end): the leading pantograph's x at the first and last step, m."""
         lowest, highest = self.train_extent
-        start = -lowest if self.run.start is None else self.run.start
-        end = self.catenary.length - highest if self.run.end is None else self.run.end
+        x0, x1 = self.catenary.extent
+        start = x0 - lowest if self.run.start is None else self.run.start
+        end = x1 - highest if self.run.end is None else self.run.end
         return start, end
 
     @property
     def window(self) -> tuple[float, float]:
         """x range of the statistics: the line less ``skip_spans`` spans at each end, m."""
-        skip = self.run.skip_spans * self.catenary.span
-        return skip, self.catenary.length - skip
+        return self.catenary.window(self.run.skip_spans)
 
     def to_toml_dict(self) -> dict[str, Any]:
-        """The resolved case as plain data (no None values), suitable for metadata."""
-        return self.model_dump(mode="json", exclude_none=True)
+        """The resolved case as plain data (no None values), suitable for metadata; it
+        validates again to the same case."""
+        data = self.model_dump(mode="json", exclude_none=True)
+        if self.run.integrator != "hht":
+            del data["run"]["hht_alpha"]  # a Newmark case with hht_alpha is refused
+        return data
 
 
 # --------------------------------------------------------------------------- loading
@@ -211,7 +303,8 @@ def load_case(path: str | Path, overrides: list[str] | dict[str, Any] | None = N
 
 
 def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | None = None) -> Case:
-    """Validate a case given as plain data (the parsed TOML)."""
+    """Validate a case given as plain data (the parsed TOML). Every problem found is reported
+    in one CaseError, each with its key (pantographs named, as overrides address them)."""
     data = copy.deepcopy(raw)
     _name_pantographs(data)  # first, so that overrides may address pantographs by name
     for key, value in _parse_overrides(overrides).items():
@@ -221,30 +314,94 @@ def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | 
     try:
         case = Case.model_validate(data)
     except ValidationError as err:
-        first = err.errors()[0]
-        raise CaseError(_reason(first), key=_dotted(first["loc"])) from None
-    check_geometry(case)
+        raise CaseError.of(schema_problems(Case, err, data)) from None
+    problems = check_geometry(case)
+    if problems:
+        raise CaseError.of(problems)
     return case
 
 
-def _reason(error: dict) -> str:
-    message = error["msg"].removeprefix("Value error, ")
-    if error["type"] == "extra_forbidden":
-        return "unknown key (check the spelling)"
-    if error["type"] == "missing":
-        return "required key is missing"
-    return message
+def schema_problems(model: type[BaseModel], err: ValidationError, data: Any) -> list[tuple[str, str]]:
+    """(key, reason) for every error of a validation. An unknown key names the nearest valid
+    key, and the "missing" error of the key it most likely misspells is dropped."""
+    errors = [(_clean(model, e["loc"]), e) for e in err.errors()]
+    suggestions = {}
+    for loc, error in errors:
+        if error["type"] == "extra_forbidden":
+            match = difflib.get_close_matches(str(loc[-1]), _fields_at(model, loc[:-1]), n=1, cutoff=0.6)
+            suggestions[loc] = match[0] if match else None
+    misspelt = {loc[:-1] + (name,) for loc, name in suggestions.items() if name}
+    problems = []
+    for loc, error in errors:
+        if error["type"] == "missing" and loc in misspelt:
+            continue
+        if error["type"] == "extra_forbidden":
+            hint = suggestions.get(loc)
+            reason = f"unknown key; did you mean {hint}?" if hint else "unknown key (check the spelling)"
+        elif error["type"] == "missing":
+            reason = "required key is missing"
+        elif error["type"] == "union_tag_invalid":
+            reason = f"unknown type {error['ctx']['tag']!r}; available: {error['ctx']['expected_tags']}"
+        else:
+            reason = error["msg"].removeprefix("Value error, ")
+        problems.append((_dotted(loc, data), reason))
+    return problems
 
 
-def _dotted(loc: tuple) -> str:
-    text = ""
+def _clean(model: Any, loc: tuple) -> tuple:
+    """A pydantic error location without the tags it adds for unions and validators."""
+    clean, skip_tag = [], False
+    for part in loc:
+        if skip_tag:
+            skip_tag = False
+            continue
+        if isinstance(part, str) and ("[" in part or "(" in part):
+            continue
+        clean.append(part)
+        if isinstance(part, str):
+            field = getattr(model, "model_fields", {}).get(part)
+            skip_tag = field is not None and field.discriminator is not None
+            model = _model_in(field.annotation) if field is not None else None
+    return tuple(clean)
+
+
+def _fields_at(model: Any, loc: tuple) -> list[str]:
+    """The valid keys of the table at ``loc`` (a clean location) in the schema ``model``."""
     for part in loc:
         if isinstance(part, int):
-            text += f"[{part}]"
-        elif "[" in part or "(" in part:  # pydantic's tags for union members and validators
             continue
+        field = getattr(model, "model_fields", {}).get(part)
+        if field is None:
+            return []
+        model = _model_in(field.annotation)
+    return list(getattr(model, "model_fields", {}))
+
+
+def _model_in(annotation: Any) -> Any:
+    """The pydantic model inside an annotation such as ``list[X] | None`` (the first one)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in get_args(annotation):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _dotted(loc: tuple, data: Any = None) -> str:
+    """A clean location as a dotted key; list entries that have a name are given by it."""
+    text, node = "", data
+    for part in loc:
+        if isinstance(part, int):
+            entry = node[part] if isinstance(node, list) and part < len(node) else None
+            name = entry.get("name") if isinstance(entry, dict) else None
+            text += f".{name}" if isinstance(name, str) and name else f"[{part}]"
         else:
             text += f".{part}" if text else str(part)
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            node = None
     return text
 
 
@@ -319,7 +476,8 @@ def _resolve_presets(data: dict) -> dict:
     if isinstance(pantographs, list):
         for i, panto in enumerate(pantographs):
             if isinstance(panto, dict) and "preset" in panto:
-                base = _preset("pantographs", panto["preset"], f"pantographs[{i}].preset")
+                label = panto.get("name") if isinstance(panto.get("name"), str) else f"[{i}]"
+                base = _preset("pantographs", panto["preset"], f"pantographs.{label}.preset".replace(".[", "["))
                 base["preset"] = base.pop("name")
                 pantographs[i] = _merge(base, {k: v for k, v in panto.items() if k != "preset"})
     return data
@@ -354,53 +512,72 @@ def _number(value: Any) -> float:
     return float(value) if isinstance(value, (int, float)) else 0.0
 
 
-def check_geometry(case: Case) -> None:
-    """Checks that span several sections of the case. Raises CaseError with the key."""
-    cat, run = case.catenary, case.run
-    if cat.element_length > cat.span:
-        raise CaseError(f"element_length {cat.element_length} m is longer than the span {cat.span} m",
-                        key="catenary.element_length")
-    n_supports = cat.n_spans + 1
-    if cat.support_height_deviations is not None and len(cat.support_height_deviations) != n_supports:
-        raise CaseError(f"needs one value per support ({n_supports}), got {len(cat.support_height_deviations)}",
-                        key="catenary.support_height_deviations")
-    for i, pm in enumerate(cat.point_masses):
-        if pm.offset > cat.length:
-            raise CaseError(f"offset {pm.offset} m lies beyond the line's end ({cat.length} m)",
-                            key=f"catenary.point_masses[{i}].offset")
+def check_geometry(case: Case) -> list[tuple[str, str]]:
+    """Checks that span several sections of the case: (key, reason) for each problem found."""
+    run = case.run
+    problems = [(f"run.{key}", reason) for key, reason in run.problems()]
+    if problems:  # the checks below need a speed
+        return problems
+    problems = [(f"catenary.{key}", reason) for key, reason in case.catenary.problems()]
+    where = {p.name: f"pantographs.{p.name}" for p in case.pantographs}
     names = [p.name for p in case.pantographs]
     for i, name in enumerate(names):
         if names.index(name) != i:
-            raise CaseError(f"name {name!r} is used twice", key=f"pantographs[{i}].name")
+            problems.append((f"pantographs[{i}].name", f"name {name!r} is used twice"))
+    if problems:  # the checks below assume a sound catenary and distinct names
+        return problems
+    problems += _spacing_problems(case, where)
+    x_first, x_last = case.catenary.extent
+    length = x_last - x_first
     lowest, highest = case.train_extent
-    if highest - lowest >= cat.length:
-        raise CaseError(f"the pantographs span {highest - lowest} m, more than the line ({cat.length} m)",
-                        key="pantographs")
+    if highest - lowest >= length:
+        return problems + [("pantographs", f"the pantographs span {highest - lowest} m, more than the line "
+                                           f"({length} m)")]
     start, end = case.travel
-    first, last = -lowest, cat.length - highest
-    tol = 1e-9 * cat.length
+    first, last = x_first - lowest, x_last - highest
+    tol = 1e-9 * length
     if start < first - tol:
-        raise CaseError(f"start {start} m puts a pantograph before the line's start (minimum {first} m)",
-                        key="run.start")
+        problems.append(("run.start", f"start {start} m puts a pantograph before the line's start "
+                                      f"(minimum {first} m)"))
     if end > last + tol:
-        raise CaseError(f"end {end} m puts a pantograph past the line's end (maximum {last} m)", key="run.end")
+        problems.append(("run.end", f"end {end} m puts a pantograph past the line's end (maximum {last} m)"))
     if end <= start:
-        raise CaseError(f"end ({end} m) must lie beyond start ({start} m)", key="run.end")
-    if 2 * run.skip_spans >= cat.n_spans:
-        raise CaseError(f"skipping {run.skip_spans} spans at each end leaves no analysis window "
-                        f"on {cat.n_spans} spans", key="run.skip_spans")
+        problems.append(("run.end", f"end ({end} m) must lie beyond start ({start} m)"))
     x0, x1 = case.window
-    for i, panto in enumerate(case.pantographs):
-        if start + panto.offset > x1 or end + panto.offset < x0:
-            raise CaseError(f"pantograph {panto.name!r} never enters the analysis window [{x0}, {x1}] m",
-                            key=f"pantographs[{i}].offset")
+    if x1 <= x0:
+        problems.append(("run.skip_spans", f"skipping {run.skip_spans} spans at each end leaves no analysis "
+                                           f"window on the line [{x_first}, {x_last}] m"))
+    elif not problems:
+        for panto in case.pantographs:
+            if start + panto.offset > x1 or end + panto.offset < x0:
+                problems.append((f"{where[panto.name]}.offset", f"pantograph {panto.name!r} never enters the "
+                                                                 f"analysis window [{x0}, {x1}] m"))
+    seen = set()
     for i, x in enumerate(run.probes):
-        if not 0.0 <= x <= cat.length:
-            raise CaseError(f"probe at {x} m lies outside the line [0, {cat.length}] m", key=f"run.probes[{i}]")
-    steps = (end - start) / (run.speed * run.dt)
+        if not x_first <= x <= x_last:
+            problems.append((f"run.probes[{i}]", f"probe at {x} m lies outside the line [{x_first}, {x_last}] m"))
+        if x in seen:
+            problems.append((f"run.probes[{i}]", f"probe at {x} m is given twice"))
+        seen.add(x)
+    slowest = run.speed_kmh if run.speed_profile is None else min(v for _, v in run.speed_profile)
+    steps = (end - start) / (slowest / 3.6 * run.dt)
     if steps > 5e7:
-        raise CaseError(f"the run would take {math.ceil(steps):.3g} steps; choose a larger dt or a shorter run",
-                        key="run.dt")
+        problems.append(("run.dt", f"the run would take up to {math.ceil(steps):.3g} steps; choose a larger dt "
+                                   "or a shorter run"))
     if run.filter_hz >= 0.5 / run.dt:
-        raise CaseError(f"filter_hz {run.filter_hz} must be below the Nyquist frequency {0.5 / run.dt} Hz",
-                        key="run.filter_hz")
+        problems.append(("run.filter_hz", f"filter_hz {run.filter_hz} must be below the Nyquist frequency "
+                                          f"{0.5 / run.dt} Hz"))
+    return problems
+
+
+def _spacing_problems(case: Case, where: dict[str, str]) -> list[tuple[str, str]]:
+    """Pantographs whose heads would overlap along the track."""
+    problems = []
+    ordered = sorted(case.pantographs, key=lambda p: p.offset)
+    for behind, ahead in itertools.pairwise(ordered):
+        clearance = 0.5 * (behind.head_length + ahead.head_length)
+        if ahead.offset - behind.offset < clearance:
+            problems.append((f"{where[ahead.name]}.offset",
+                             f"pantograph {ahead.name!r} is {ahead.offset - behind.offset:g} m from "
+                             f"{behind.name!r}; their heads need at least {clearance:g} m (head_length)"))
+    return problems

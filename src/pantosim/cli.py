@@ -54,7 +54,10 @@ def run(case_file, out_dir, overrides, solver, quiet):
 
     case = load_case(case_file, list(overrides))
     out_dir = out_dir or Path("results") / case_file.stem
-    result = _with_progress(lambda progress: simulate(case, solver=solver, progress=progress), quiet)
+    try:  # problems only the models find (a cut-off below the first mode) belong to the file too
+        result = _with_progress(lambda progress: simulate(case, solver=solver, progress=progress), quiet)
+    except CaseError as err:
+        raise err.located(str(case_file)) from None
     paths = result.save(out_dir)
     click.echo(format_summary(result.summary))
     click.echo(f"results written to {paths['netcdf'].parent}/")

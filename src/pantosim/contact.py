@@ -1,16 +1,20 @@
 """Penalty contact and its active set, shared by every solver.
 
-For pantograph p the gap (penetration) is δ_p = z_head − z_wire(x_c) − r(x_c) = g_pᵀU − s_p,
-with g_p = +1 on the head and −N(x_c) on the wire DOFs. The force is F_p = k_c·max(0, δ_p),
-pushing the head down and the wire up (paper eqs. 5–6).
+Contact is a list of rows. Row r joins a collector (a pantograph head's DOF, or the ground for
+a fixed unilateral element of the structure) to a point x_r of the catenary. Its gap
+(penetration) is δ_r = z_collector − z_wire(x_r) − s_r = g_rᵀU − s_r, with g_r = +1 on the
+collector and −N(x_r) on the catenary DOFs, and its force F_r = k_r·max(0, δ_r), pushing the
+collector down and the catenary up (paper eqs. 5–6). A pantograph owns one row per collector
+strip (and, on overlaps, per bar); its contact force is the sum of its rows'.
 
-Within a step a solver reduces the implicit system to the pantographs' gaps: without contact
-forces the gaps would be d0; a contact multiplier c_q changes them by H[:, q]·c_q, where
-H = Gᵀ S⁻¹ G is built from the solver's effective matrix S (positive definite). Active
-pantographs satisfy (I/κ + H_AA) c_A = −d0_A, κ being the penalty stiffness as weighted by the
+Within a step a solver reduces the implicit system to the rows' gaps: without contact forces
+the gaps would be d0; a contact multiplier c_q changes them by H[:, q]·c_q, where H = Gᵀ S⁻¹ G
+is built from the solver's effective matrix S (positive definite). Active rows satisfy
+(diag(1/κ) + H_AA) c_A = −d0_A, κ_r being row r's penalty stiffness as weighted by the
 integrator. The active set is consistent when every active gap is positive and every inactive
-gap is not; since I/κ + H is positive definite, Murty's least-index pivoting reaches it in a
-finite number of flips from any start.
+gap is not; since diag(1/κ) + H is positive definite (a P-matrix), Murty's least-index pivoting
+reaches the unique consistent set in a finite number of flips from any start. The flip budget
+grows with the number of rows; starting from the last step's set, a step needs one or two.
 """
 
 from __future__ import annotations
@@ -18,19 +22,20 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-MAX_FLIPS = 64
+MIN_FLIPS = 64
 
 
 @njit(cache=True, inline="always")
 def resolve_active_set(h, d0, kappa, active, multiplier, gap, work):
     """Make ``active`` consistent; fill ``multiplier`` (c) and ``gap`` (δ) in place.
 
-    h: (n, n) gap sensitivities; d0: (n,) gaps without contact; kappa: weighted penalty
-    stiffness (N/m); active: (n,) bool, the guess on entry; work: (n, n + 1) scratch.
-    Returns the number of solves, or −1 if no consistent set was found.
+    h: (n, n) gap sensitivities; d0: (n,) gaps without contact; kappa: (n,) weighted penalty
+    stiffness of each row (N/m); active: (n,) bool, the guess on entry; work: (n, n + 1)
+    scratch. Returns the number of solves, or −1 if no consistent set was found within the
+    flip budget (max(64, 16·n²)).
     """
     n = d0.shape[0]
-    for solves in range(1, MAX_FLIPS + 1):
+    for solves in range(1, max(MIN_FLIPS, 16 * n * n) + 1):
         _solve_active(h, d0, kappa, active, multiplier, work)
         for i in range(n):
             total = d0[i]
@@ -50,7 +55,7 @@ def resolve_active_set(h, d0, kappa, active, multiplier, gap, work):
 
 @njit(cache=True, inline="always")
 def _solve_active(h, d0, kappa, active, multiplier, work):
-    """Solve (I/κ + H_AA) c_A = −d0_A by Gaussian elimination (SPD, no pivoting needed)."""
+    """Solve (diag(1/κ) + H)_AA c_A = −d0_A by Gaussian elimination (SPD, no pivoting needed)."""
     n = d0.shape[0]
     m = 0
     for i in range(n):
@@ -60,7 +65,7 @@ def _solve_active(h, d0, kappa, active, multiplier, work):
         k = 0
         for j in range(n):
             if active[j]:
-                work[m, k] = h[i, j] + (1.0 / kappa if i == j else 0.0)
+                work[m, k] = h[i, j] + (1.0 / kappa[i] if i == j else 0.0)
                 k += 1
         work[m, n] = -d0[i]
         m += 1
@@ -83,6 +88,6 @@ def _solve_active(h, d0, kappa, active, multiplier, work):
             m += 1
 
 
-def contact_force(gap: np.ndarray, stiffness: float) -> np.ndarray:
-    """Penalty law F = k_c·max(0, δ), N."""
+def contact_force(gap: np.ndarray, stiffness) -> np.ndarray:
+    """Penalty law F = k·max(0, δ), N (``stiffness`` per row, or one value)."""
     return stiffness * np.maximum(gap, 0.0)

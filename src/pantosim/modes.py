@@ -57,29 +57,60 @@ def _lowest(k, m, count: int):
     return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), vectors
 
 
-def residual_blocks(catenary, freqs, shapes, element_dofs, *, chunk: int = 256) -> np.ndarray:
-    """Static flexibility of the modes left out, G = K⁻¹ − Φ Λ⁻¹ Φᵀ, on each element's DOFs.
+BAND_TOLERANCE = 1e-4  # residual flexibility dropped beyond the band, relative to the largest compliance
+BAND_ENTRIES = 2**23  # at most this many stored entries (64 MB)
 
-    element_dofs: (n_el, 4) dynamic DOFs of each element (constrained ones carry weight 0 in
-    use, so their entries do not matter). Returns (n_el, 4, 4). A point's residual deflection
-    under its own force F is then F·Nᵀ G_e N, exactly.
+
+def residual_band(catenary, freqs, shapes, *, chunk: int = 256) -> np.ndarray:
+    """Static flexibility of the modes left out, G = K⁻¹ − Φ Λ⁻¹ Φᵀ, near its diagonal.
+
+    Returns band (n_dofs, 2b + 1) with band[i, b + k] = G[i, i + k]. G is local but not
+    compact: the support springs' static compliance spreads over a few spans. The half-width b
+    (≥ 3, so that every element's own block is exact) is the reach, over sample columns,
+    beyond which |G| stays below BAND_TOLERANCE times the largest static compliance
+    max K⁻¹_jj, capped so that the band holds at most BAND_ENTRIES values. Residual coupling
+    between points farther apart than b DOFs is neglected.
     """
     n = catenary.n_dofs
     factor = BandedCholesky(catenary.stiffness)
     scaled = shapes / (2 * np.pi * freqs) ** 2  # Φ Λ⁻¹
-    blocks = np.empty((len(element_dofs), 4, 4))
-    first_dof = element_dofs.min(axis=1)
-    last_dof = element_dofs.max(axis=1)
+
+    def columns(index):
+        unit = np.zeros((n, len(index)))
+        unit[index, np.arange(len(index))] = 1.0
+        full = factor.solve(unit)
+        return full, full - scaled @ shapes[index].T
+
+    probes = np.unique(np.linspace(0, n - 1, 17).astype(np.int64))
+    full, residual = columns(probes)
+    scale = np.abs(full[probes, np.arange(len(probes))]).max()
+    reach = 3
+    for c, j in enumerate(probes):
+        far = np.flatnonzero(np.abs(residual[:, c]) > BAND_TOLERANCE * scale)
+        if len(far):
+            reach = max(reach, int(np.abs(far - j).max()))
+    half = int(min(reach, n - 1, max(3, (BAND_ENTRIES // n - 1) // 2)))
+    band = np.zeros((n, 2 * half + 1))
     for start in range(0, n, chunk):
-        stop = min(n, start + chunk)
-        unit = np.zeros((n, stop - start))
-        unit[np.arange(start, stop), np.arange(stop - start)] = 1.0
-        columns = factor.solve(unit) - scaled @ shapes[start:stop].T  # columns start..stop−1 of G
-        for e in np.flatnonzero((last_dof >= start) & (first_dof < stop)):
-            dofs = element_dofs[e]
-            inside = (dofs >= start) & (dofs < stop)
-            blocks[e][:, inside] = columns[dofs][:, dofs[inside] - start]
-    return blocks
+        index = np.arange(start, min(n, start + chunk))
+        _, residual = columns(index)
+        for offset in range(-half, half + 1):  # G[i, j] with j − i = offset
+            i = index - offset
+            valid = (i >= 0) & (i < n)
+            band[i[valid], offset + half] = residual[i[valid], np.flatnonzero(valid)]
+    return band
+
+
+def residual_between(band: np.ndarray, dofs_a, weights_a, dofs_b, weights_b) -> np.ndarray:
+    """N_aᵀ G N_b for point sets (..., A, 4) and (..., B, 4): the band's flexibility between
+    every pair of points, (..., A, B), m/N."""
+    half = band.shape[1] // 2
+    offset = dofs_b[..., None, :, None, :] - dofs_a[..., :, None, :, None]  # (..., A, B, 4, 4)
+    near = np.abs(offset) <= half
+    rows = np.broadcast_to(dofs_a[..., :, None, :, None], offset.shape)
+    values = np.where(near, band[rows, np.where(near, offset + half, 0)], 0.0)
+    weights = weights_a[..., :, None, :, None] * weights_b[..., None, :, None, :]
+    return (weights * values).sum(axis=(-1, -2))
 
 
 def residual_columns(catenary, freqs, shapes, loads: np.ndarray) -> np.ndarray:

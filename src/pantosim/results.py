@@ -11,6 +11,7 @@ import numpy as np
 
 from . import __version__
 from ._atomic import write_atomic, write_text_atomic
+from .contact import contact_force
 from .solvers.history import History
 from .statistics import force_statistics, lowpass
 from .system import System
@@ -29,6 +30,9 @@ UNITS = {
     "wire_height": "m",
     "probe_displacement": "m",
     "support_uplift_max": "m",
+    "speed": "m/s",
+    "row": "",
+    "row_force": "N",
 }
 
 DESCRIPTIONS = {
@@ -42,6 +46,9 @@ DESCRIPTIONS = {
     "wire_height": "height z of the contact surface at the contact point",
     "probe_displacement": "vertical displacement from the static equilibrium (z up)",
     "support_uplift_max": "largest upward displacement of the suspension point over the run",
+    "speed": "train speed",
+    "row": "contact row: a pantograph's collector strip, or a fixed unilateral element of the catenary",
+    "row_force": "contact force of each row",
 }
 
 
@@ -78,31 +85,36 @@ class Result:
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.9g")
 
 
-def make_result(system: System, history: History, *, solver: str, wall_time: float,
+def make_result(system: System, history: History, support_max: np.ndarray, *, solver: str, wall_time: float,
                 extra_run: dict | None = None) -> Result:
-    """Assemble the Dataset and the summary of a run."""
+    """Assemble the Dataset and the summary of the steps in ``history``."""
     case = system.case
     names = [p.name for p in case.pantographs]
-    n_steps = system.n_steps
+    train_x, speed, out = history.joined()
+    n_steps = len(train_x)
+    time = np.arange(n_steps) * system.dt
+    rows = system.rows
+    row_force = contact_force(out.gap, rows.stiffness)  # (n, R)
     force = np.empty((len(names), n_steps))
     head = np.full((len(names), n_steps), np.nan)
     wire = np.empty((len(names), n_steps))
-    position = np.empty((len(names), n_steps))
-    contact_index = {n: i for i, n in enumerate(system.contacts.names)}
-    force_index = {n: i for i, n in enumerate(system.forces.names)}
-    for row, name in enumerate(names):
-        if name in contact_index:
-            i = contact_index[name]
-            force[row] = history.contact_force[:, i]
-            head[row] = history.head_height[:, i]
-            wire[row] = history.wire_height[:, i]
-            position[row] = system.contacts.x[:, i]
+    lumped = {p.name: i for i, p in enumerate(system.lumped)}
+    moving = {p.name: i for i, p in enumerate(system.moving_forces)}
+    for index, panto in enumerate(case.pantographs):
+        if panto.name in lumped:
+            own = np.flatnonzero(rows.pantograph == lumped[panto.name])
+            force[index] = row_force[:, own].sum(axis=1)
+            head[index] = out.collector[:, own[0]]
+            wire[index] = (out.collector[:, own] - out.gap[:, own]).mean(axis=1)
         else:
-            i = force_index[name]
-            force[row] = system.force_values[i]
-            wire[row] = history.force_wire_height[:, i]
-            position[row] = system.forces.x[:, i]
-    filtered = lowpass(force.T, system.dt, case.run.filter_hz).T
+            i = moving[panto.name]
+            force[index] = panto.uplift.force(3.6 * speed)
+            wire[index] = out.force_wire[:, i]
+    position = train_x[None, :] + np.array([p.offset for p in case.pantographs])[:, None]
+    if n_steps > 3 * 4 * 3:  # sosfiltfilt's padding needs a few dozen samples
+        filtered = lowpass(force.T, system.dt, case.run.filter_hz).T
+    else:
+        filtered = force.copy()
 
     x0, x1 = case.window
     in_window = (position >= x0) & (position <= x1)
@@ -112,43 +124,50 @@ def make_result(system: System, history: History, *, solver: str, wall_time: flo
         pantographs.append({"name": name, "model": panto.model, **stats})
     supports = system.catenary.support_x
     support_window = (supports >= x0) & (supports <= x1)
-    support_max = history.support_uplift_max
 
     run = {
         "steps": int(n_steps),
         "dt": system.dt,
-        "simulated_time_s": float(system.time[-1]),
+        "simulated_time_s": float(time[-1]),
         "wall_time_s": wall_time,
         "solver": solver,
         "integrator": case.run.integrator,
         "version": __version__,
-        "n_dofs": int(system.n_dofs),
         "speed_kmh": case.run.speed_kmh,
+        "speed_kmh_range": [float(3.6 * speed.min()), float(3.6 * speed.max())],
         "window_m": [x0, x1],
+        "catenary": system.catenary.describe(),
         **(extra_run or {}),
     }
+    uplift = support_max[support_window]
     summary = {
         "title": case.title,
         "pantographs": pantographs,
-        "support_uplift_max": float(support_max[support_window].max()),
+        "support_uplift_max": float(uplift.max()) if len(uplift) and np.isfinite(uplift).any() else None,
         "run": run,
-        "units": {"force": "N", "length": "m", "time": "s"},
+        "units": {"force": "N", "length": "m", "time": "s", "speed": "km/h"},
     }
 
     dims_pt = ("pantograph", "time")
     import xarray as xr  # on use: xarray and pandas take half a second to import
 
+    variables = {
+        "contact_force": (dims_pt, force),
+        "contact_force_filtered": (dims_pt, filtered),
+        "head_displacement": (dims_pt, head),
+        "wire_height": (dims_pt, wire),
+        "position": (dims_pt, position),
+        "speed": (("time",), speed),
+        "probe_displacement": (("probe", "time"), out.probe.T.copy()),
+        "support_uplift_max": (("support",), support_max.copy()),
+    }
+    coords = {"time": time, "pantograph": names, "probe": system.probe_x, "support": supports}
+    if rows.count > len(system.lumped):  # several strips, or fixed unilateral rows: forces per row
+        variables["row_force"] = (("row", "time"), row_force.T.copy())
+        coords["row"] = rows.names
     dataset = xr.Dataset(
-        {
-            "contact_force": (dims_pt, force),
-            "contact_force_filtered": (dims_pt, filtered),
-            "head_displacement": (dims_pt, head),
-            "wire_height": (dims_pt, wire),
-            "position": (dims_pt, position),
-            "probe_displacement": (("probe", "time"), history.probe_displacement.T.copy()),
-            "support_uplift_max": (("support",), support_max.copy()),
-        },
-        coords={"time": system.time, "pantograph": names, "probe": system.probe_x, "support": supports},
+        variables,
+        coords=coords,
         attrs={
             "title": case.title,
             "source": f"pantosim {__version__}",
@@ -159,6 +178,7 @@ def make_result(system: System, history: History, *, solver: str, wall_time: flo
             "conventions": "SI units; z upward; x along the track from the first support",
         },
     )
-    for name, unit in UNITS.items():
-        dataset[name].attrs.update(units=unit, long_name=DESCRIPTIONS[name])
+    for name in dataset.variables:
+        if name in UNITS:
+            dataset[name].attrs.update(units=UNITS[name], long_name=DESCRIPTIONS[name])
     return Result(dataset=dataset, summary=summary)

@@ -31,7 +31,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ._atomic import current_umask, write_text_atomic
-from .case import Case, _dotted, _reason, case_from_dict
+from .case import Case, case_from_dict, schema_problems
 from .errors import CaseError
 
 STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
@@ -124,8 +124,7 @@ def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") 
     try:
         spec = StudySpec.model_validate(raw)
     except ValidationError as err:
-        first = err.errors()[0]
-        raise CaseError(_reason(first), key=_dotted(first["loc"])) from None
+        raise CaseError.of(schema_problems(StudySpec, err, raw)) from None
     base = _base_case(spec, base_dir)
     points = _sweep_points(spec)
     cases = []
@@ -138,10 +137,11 @@ def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") 
                 case = case_from_dict(base, overrides)
             except CaseError as err:
                 where = ", ".join(f"{k} = {v!r}" for k, v in axes.items())
-                swept = err.key in axes
+                swept = any(key in axes for key, _ in err.problems)
                 base_file = None if swept or isinstance(spec.base, dict) else str(base_dir / spec.base)
-                raise CaseError(f"{err.reason} (in the case with {where})" if where else err.reason,
-                                key=f"sweep.{err.key}" if swept else err.key, file=base_file) from None
+                raise CaseError.of([(f"sweep.{key}" if key in axes else key,
+                                     f"{reason} (in the case with {where})" if where else reason)
+                                    for key, reason in err.problems], file=base_file) from None
             cases.append(StudyCase(case_id(case), point, axes, replicate, case))
     return Study(spec=spec, cases=cases, source=source)
 

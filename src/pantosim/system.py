@@ -1,8 +1,10 @@
-"""The assembled system of a case: catenary + pantographs + contact geometry over time.
+"""The assembled system of a case: catenary, pantograph chains and contact rows.
 
-Everything a solver needs is precomputed here as flat arrays, so that solvers (and compiled
-kernels) only step in time. Global DOFs are the catenary's dynamic DOFs followed by each
-lumped pantograph's masses (head first).
+The system holds what does not change during a run. What does change — the train's position
+and speed, the car body's motion — lives in the simulator, which asks ``System.chunk`` for the
+geometry and loads of a block of steps at a time, so nothing is stored for the whole run.
+Global DOFs of the direct solver are the catenary's dynamic DOFs followed by each lumped
+pantograph's masses (head first); the pantograph DOFs alone are the "pantograph block".
 """
 
 from __future__ import annotations
@@ -10,28 +12,28 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import splu
+import scipy.linalg
 
 from . import pantograph as panto
 from .case import Case
-from .catenary import build_catenary
-from .contact import resolve_active_set
-from .errors import SimulationDiverged
-from .linalg import BandedCholesky
+from .catenary import POINT_DOFS, build_catenary
+from .train import BaseMotion, Trajectory, base_motion, steps_until
 
-COMPLIANCE_SAMPLES = 1000  # static-deflection samples for the working height (error < 0.01 % of F0)
+COMPLIANCE_SAMPLES = 1000  # static-rise samples for the working height (error < 0.01 % of F0)
 SUPPORT_SAMPLE_S = 5e-4  # s, sampling interval of the support uplift (10 samples per 200 Hz cycle)
 
 
 @dataclass(frozen=True, eq=False)
-class MovingPoints:
-    """Points moving with the train: their x and the catenary weights there at every step."""
+class Rows:
+    """Contact rows: the first ``moving`` move with the train (collector strips of lumped
+    pantographs), the rest are the catenary's fixed unilateral elements."""
 
     names: list[str]
-    x: np.ndarray  # (n_steps, n) m
-    dofs: np.ndarray  # (n_steps, n, 4) catenary dynamic DOFs
-    weights: np.ndarray  # (n_steps, n, 4) Hermite weights
+    pantograph: np.ndarray  # (R,) index of the owning lumped pantograph, −1 for fixed rows
+    collector: np.ndarray  # (R,) pantograph-block DOF of the head, −1 for fixed rows
+    offset: np.ndarray  # (R,) m: along-track offset from the leading point (moving rows), x (fixed)
+    stiffness: np.ndarray  # (R,) N/m
+    moving: int
 
     @property
     def count(self) -> int:
@@ -39,161 +41,159 @@ class MovingPoints:
 
 
 @dataclass(frozen=True, eq=False)
+class Chunk:
+    """Geometry and loads of steps first .. first + n − 1 (arrays indexed by step − first)."""
+
+    first: int
+    time: np.ndarray  # (n,) s
+    train_x: np.ndarray  # (n,) m, leading pantograph's reference point
+    speed: np.ndarray  # (n,) m/s
+    row_dofs: np.ndarray  # (n, R, 4)
+    row_weights: np.ndarray  # (n, R, 4)
+    row_surface: np.ndarray  # (n, R) m (the offset, for fixed rows)
+    force_dofs: np.ndarray  # (n, F, 4)
+    force_weights: np.ndarray  # (n, F, 4)
+    force_values: np.ndarray  # (n, F) N
+    force_surface: np.ndarray  # (n, F) m
+    pantograph_load: np.ndarray  # (n, d) N
+
+    @property
+    def size(self) -> int:
+        return len(self.time)
+
+
+@dataclass(eq=False)
 class System:
-    """A case ready to integrate. Units SI; heights z up; see module docstring for DOFs."""
+    """A case ready to integrate. Units SI; heights z up. ``rest`` (the car-body end of each
+    chain's lowest spring) is set by ``set_working_heights`` before a run."""
 
     case: Case
     catenary: object
-    mass: sp.csr_matrix
-    damping: sp.csr_matrix
-    stiffness: sp.csr_matrix
-    load: np.ndarray  # (n_dofs,) constant load: uplifts and car-body spring preloads, N
-    time: np.ndarray  # (n_steps,) s
-    train_x: np.ndarray  # (n_steps,) leading pantograph's x, m
-    contacts: MovingPoints  # lumped pantographs' contact points
-    heads: np.ndarray  # (n_contacts,) global DOF of each head
-    surface: np.ndarray  # (n_steps, n_contacts) contact-surface height at rest, m
-    uplift: np.ndarray  # (n_contacts,) F0(v), N
-    working_height: np.ndarray  # (n_contacts,) m
-    forces: MovingPoints  # moving constant forces
-    force_values: np.ndarray  # (n_forces,) N, upward on the wire
-    force_surface: np.ndarray  # (n_steps, n_forces) contact-surface height at rest under them, m
-    contact_stiffness: float  # N/m
-    probe_x: np.ndarray  # (n_probes,) m
-    probe_dofs: np.ndarray  # (n_probes, 4)
-    probe_weights: np.ndarray  # (n_probes, 4)
-    initial_displacement: np.ndarray  # (n_dofs,) static equilibrium at the first step
-
-    @property
-    def n_dofs(self) -> int:
-        return self.mass.shape[0]
-
-    @property
-    def n_steps(self) -> int:
-        return len(self.time)
+    lumped: list  # the case's lumped pantographs
+    moving_forces: list  # the case's moving-force pantographs
+    chain_mass: np.ndarray  # (d, d) kg, block diagonal over the chains
+    chain_damping: np.ndarray  # (d, d) N·s/m
+    chain_stiffness: np.ndarray  # (d, d) N/m
+    heads: np.ndarray  # (P,) block DOF of each head
+    lowest: np.ndarray  # (P,) block DOF of each lowest mass
+    rows: Rows
+    probe_x: np.ndarray  # (Q,) m
+    probe_dofs: np.ndarray  # (Q, 4)
+    probe_weights: np.ndarray  # (Q, 4)
+    rest: np.ndarray  # (P,) m
+    working_height: np.ndarray  # (P,) m
 
     @property
     def dt(self) -> float:
         return self.case.run.dt
 
     @property
+    def chain_dofs(self) -> int:
+        return self.chain_mass.shape[0]
+
+    @property
     def support_every(self) -> int:
         """Steps between samples of the support uplift."""
         return max(1, round(SUPPORT_SAMPLE_S / self.dt))
 
-    def force_vectors(self, step: int) -> np.ndarray:
-        """Load vector (n_dofs,) of the moving constant forces at ``step``, N."""
-        return point_loads(self.n_dofs, self.forces, self.force_values, np.array([step]))[:, 0]
+    def planned_trajectory(self) -> Trajectory:
+        """The case's trajectory: constant speed or the speed profile, from run.start."""
+        run = self.case.run
+        start, _ = self.case.travel
+        if run.speed_profile is None:
+            return Trajectory.constant(start, run.speed)
+        profile = np.asarray(run.speed_profile, dtype=float)
+        return Trajectory.from_profile(start, profile[:, 0], profile[:, 1] / 3.6)
 
+    def planned_steps(self, trajectory: Trajectory) -> int:
+        """Steps until the leading pantograph reaches run.end along ``trajectory``."""
+        return steps_until(trajectory, self.case.travel[1], self.dt)
 
-def point_loads(n_dofs: int, points: MovingPoints, values: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    """Load vectors (n_dofs, len(steps)) of forces ``values`` (N, upward) at the moving points."""
-    loads = np.zeros((n_dofs, len(steps)))
-    columns = np.arange(len(steps))[:, None]
-    for p in range(points.count):
-        np.add.at(loads, (points.dofs[steps, p], columns), values[p] * points.weights[steps, p])
-    return loads
+    def base_motions(self) -> list[BaseMotion]:
+        return [base_motion(p.base_motion) for p in self.lumped]
+
+    def chunk(self, first: int, last: int, trajectory: Trajectory, bases: list[BaseMotion]) -> Chunk:
+        """The geometry and loads of steps first..last−1."""
+        time = np.arange(first, last) * self.dt
+        train_x = trajectory.position(time)
+        speed = trajectory.speed(time)
+        rows, n = self.rows, len(time)
+        x = train_x[:, None] + rows.offset[None, :rows.moving]
+        dofs, weights = self.catenary.locate(x)
+        surface = self.catenary.surface_height(x)
+        if rows.count > rows.moving:  # fixed rows: the same every step
+            fixed = self.catenary.fixed_rows
+            dofs = np.concatenate([dofs, np.broadcast_to(fixed.dofs, (n, *fixed.dofs.shape))], axis=1)
+            weights = np.concatenate([weights, np.broadcast_to(fixed.weights, (n, *fixed.weights.shape))], axis=1)
+            surface = np.concatenate([surface, np.broadcast_to(fixed.offset, (n, fixed.count))], axis=1)
+        offsets = np.array([p.offset for p in self.moving_forces], dtype=float)
+        fx = train_x[:, None] + offsets[None, :]
+        fdofs, fweights = self.catenary.locate(fx)
+        speed_kmh = 3.6 * speed[:, None]
+        values = np.column_stack([p.uplift.force(speed_kmh[:, 0]) for p in self.moving_forces]) \
+            if self.moving_forces else np.zeros((n, 0))
+        return Chunk(first, time, train_x, speed, np.ascontiguousarray(dofs), np.ascontiguousarray(weights),
+                     np.ascontiguousarray(surface), fdofs, fweights, values, self.catenary.surface_height(fx),
+                     self._pantograph_load(time, speed_kmh[:, 0], bases))
+
+    def _pantograph_load(self, time, speed_kmh, bases) -> np.ndarray:
+        """(n, d): uplift F0(v) plus the car-body spring and dashpot on each lowest mass."""
+        load = np.zeros((len(time), self.chain_dofs))
+        for p, (entry, base) in enumerate(zip(self.lumped, bases)):
+            k, c = entry.stiffnesses[-1], entry.dampings[-1]
+            z, rate = base(time)
+            load[:, self.lowest[p]] = entry.uplift.force(speed_kmh) + k * (self.rest[p] + z) + c * rate
+        return load
+
+    def set_working_heights(self, heights: np.ndarray, uplifts: np.ndarray) -> None:
+        """Set each chain's rest position so that, held at ``heights`` (m) and pushed by
+        ``uplifts`` (N), its head carries exactly the uplift."""
+        self.working_height = np.asarray(heights, dtype=float)
+        self.rest = np.array([panto.rest_position(p.stiffnesses, f0, z)
+                              for p, f0, z in zip(self.lumped, uplifts, self.working_height)])
 
 
 def build_system(case: Case) -> System:
-    """Assemble everything a solver needs for ``case``."""
+    """Assemble the time-independent parts of ``case``."""
     catenary = build_catenary(case.catenary)
-    run = case.run
-    start, end = case.travel
-    n_steps = int(np.floor((end - start) / (run.speed * run.dt) * (1 + 1e-12))) + 1
-    time = np.arange(n_steps) * run.dt
-    train_x = start + run.speed * time
-
     lumped = [p for p in case.pantographs if p.model == "lumped"]
     moving = [p for p in case.pantographs if p.model == "force"]
-    contacts = _moving_points(catenary, lumped, train_x)
-    forces = _moving_points(catenary, moving, train_x)
-    surface = catenary.surface_height(contacts.x)
-    uplift = np.array([p.uplift.force(run.speed_kmh) for p in lumped])
-    force_values = np.array([p.uplift.force(run.speed_kmh) for p in moving])
-
-    working_height = _working_heights(case, catenary, contacts, surface, uplift, forces, force_values)
-
-    blocks_m, blocks_c, blocks_k, loads, heads = [catenary.mass], [catenary.damping], [catenary.stiffness], [], []
-    n = catenary.n_dofs
-    for p, f0, height in zip(lumped, uplift, working_height):
+    blocks_m, blocks_c, blocks_k, heads, lowest = [], [], [], [], []
+    names, owner, collector, offset, stiffness = [], [], [], [], []
+    d = 0
+    for index, p in enumerate(lumped):
         m, c, k = panto.chain_matrices(p.masses, p.stiffnesses, p.dampings)
         blocks_m.append(m)
         blocks_c.append(c)
         blocks_k.append(k)
-        loads.append(panto.constant_load(p.stiffnesses, f0, panto.rest_position(p.stiffnesses, f0, height)))
-        heads.append(n)
-        n += len(p.masses)
-    load = np.concatenate([np.zeros(catenary.n_dofs), *loads])
-
-    probe_x = np.asarray(run.probes, dtype=float)
+        heads.append(d)
+        lowest.append(d + len(p.masses) - 1)
+        for s, strip in enumerate(p.strips):
+            names.append(p.name if len(p.strips) == 1 else f"{p.name}/strip{s + 1}")
+            owner.append(index)
+            collector.append(d)
+            offset.append(p.offset + strip)
+            stiffness.append(case.contact.stiffness / len(p.strips))
+        d += len(p.masses)
+    fixed = catenary.fixed_rows
+    rows = Rows(names=names + list(fixed.names),
+                pantograph=np.array(owner + [-1] * fixed.count, dtype=np.int64),
+                collector=np.array(collector + [-1] * fixed.count, dtype=np.int64),
+                offset=np.concatenate([np.array(offset, dtype=float), np.full(fixed.count, np.nan)]),
+                stiffness=np.concatenate([np.array(stiffness, dtype=float), fixed.stiffness]),
+                moving=len(names))
+    probe_x = np.asarray(case.run.probes, dtype=float)
     probe_dofs, probe_weights = catenary.locate(probe_x)
 
-    system = System(
-        case=case,
-        catenary=catenary,
-        mass=sp.block_diag(blocks_m, format="csr"),
-        damping=sp.block_diag(blocks_c, format="csr"),
-        stiffness=sp.block_diag(blocks_k, format="csr"),
-        load=load,
-        time=time,
-        train_x=train_x,
-        contacts=contacts,
-        heads=np.array(heads, dtype=np.int64),
-        surface=surface,
-        uplift=uplift,
-        working_height=working_height,
-        forces=forces,
-        force_values=force_values,
-        force_surface=catenary.surface_height(forces.x),
-        contact_stiffness=case.contact.stiffness,
-        probe_x=probe_x,
-        probe_dofs=probe_dofs,
-        probe_weights=probe_weights,
-        initial_displacement=np.zeros(n),
-    )
-    object.__setattr__(system, "initial_displacement", static_equilibrium(system, step=0))
-    return system
+    def block(matrices):
+        return scipy.linalg.block_diag(*matrices) if matrices else np.zeros((0, 0))
 
-
-def _moving_points(catenary, pantographs, train_x) -> MovingPoints:
-    offsets = np.array([p.offset for p in pantographs], dtype=float)
-    x = train_x[:, None] + offsets[None, :]
-    dofs, weights = catenary.locate(x)
-    return MovingPoints(names=[p.name for p in pantographs], x=x, dofs=dofs, weights=weights)
-
-
-def gap_vectors(system: System, step: int) -> np.ndarray:
-    """Dense contact vectors G (n_dofs, n_contacts) at ``step``: +1 on the head, −N on the wire."""
-    g = np.zeros((system.n_dofs, system.contacts.count))
-    for p in range(system.contacts.count):
-        np.add.at(g[:, p], system.contacts.dofs[step, p], -system.contacts.weights[step, p])
-        g[system.heads[p], p] = 1.0
-    return g
-
-
-def static_equilibrium(system: System, step: int) -> np.ndarray:
-    """Static displacement (n_dofs,) with pantographs at their positions at ``step``."""
-    factor = splu(system.stiffness.tocsc())
-    g = gap_vectors(system, step)
-    rhs = np.column_stack([system.load + system.force_vectors(step), g])
-    with np.errstate(all="ignore"):  # overflow shows up as non-finite values, checked below
-        solved = factor.solve(rhs)
-    u0, z = solved[:, 0], solved[:, 1:]
-    count = system.contacts.count
-    with np.errstate(all="ignore"):
-        h = g.T @ z
-        d0 = g.T @ u0 - system.surface[step]
-    active = np.ones(count, dtype=np.bool_)
-    multiplier, gap = np.zeros(count), np.zeros(count)
-    solves = resolve_active_set(h, d0, system.contact_stiffness, active, multiplier, gap,
-                                np.zeros((count, count + 1))) if count else 1
-    with np.errstate(all="ignore"):
-        u = u0 + z @ multiplier
-    if solves < 0 or not np.isfinite(u).all():
-        raise SimulationDiverged(system.time[step], system.train_x[step],
-                                 "no finite, consistent static equilibrium with the contacts")
-    return u
+    return System(case=case, catenary=catenary, lumped=lumped, moving_forces=moving,
+                  chain_mass=block(blocks_m), chain_damping=block(blocks_c), chain_stiffness=block(blocks_k),
+                  heads=np.array(heads, dtype=np.int64), lowest=np.array(lowest, dtype=np.int64), rows=rows,
+                  probe_x=probe_x, probe_dofs=probe_dofs.reshape(-1, POINT_DOFS),
+                  probe_weights=probe_weights.reshape(-1, POINT_DOFS), rest=np.zeros(len(lumped)),
+                  working_height=np.zeros(len(lumped)))
 
 
 def _step_mean(steps: np.ndarray, values: np.ndarray) -> float:
@@ -207,33 +207,64 @@ def _step_mean(steps: np.ndarray, values: np.ndarray) -> float:
     return float(total / (steps[-1] - steps[0] + 1))
 
 
-def _working_heights(case, catenary, contacts, surface, uplift, forces, force_values) -> np.ndarray:
-    """Each lumped pantograph's working height: the mean height over the analysis window of
-    the contact surface as it stands under the static contact forces (F0 of every pantograph),
-    plus the static penalty indentation F0/k_c. With the chain's rest position set for this
-    height the static contact force there is F0, and so is the mean force in slow running.
-    """
-    if contacts.count == 0:
-        return np.zeros(0)
-    x0, x1 = case.window
-    in_window = (contacts.x >= x0) & (contacts.x <= x1)
-    mean_surface = np.array([surface[in_window[:, p], p].mean() for p in range(contacts.count)])
+def working_heights(system: System, trajectory: Trajectory, n_steps: int, static_rise) -> tuple:
+    """Each lumped pantograph's working height and mean uplift over the analysis window.
 
-    # the static rise is smooth along the line: sample it evenly within each pantograph's window
-    per_panto = max(1, COMPLIANCE_SAMPLES // contacts.count)
-    samples = np.unique(np.concatenate([
-        np.linspace(steps[0], steps[-1], min(len(steps), per_panto)).astype(np.int64)
-        for steps in (np.flatnonzero(in_window[:, p]) for p in range(contacts.count))]))
-    factor = BandedCholesky(catenary.stiffness)
-    rise = np.zeros((len(samples), contacts.count))
-    for rows in np.array_split(np.arange(len(samples)), max(1, len(samples) // 256)):
-        chunk = samples[rows]
-        loads = point_loads(catenary.n_dofs, contacts, uplift, chunk) + \
-            point_loads(catenary.n_dofs, forces, force_values, chunk)
-        deflection = factor.solve(loads)
-        for p in range(contacts.count):
-            w = contacts.weights[chunk, p]
-            rise[rows, p] = (w * deflection[contacts.dofs[chunk, p], np.arange(len(chunk))[:, None]]).sum(-1)
-    mean_rise = np.array([_step_mean(samples[in_window[samples, p]], rise[in_window[samples, p], p])
-                          for p in range(contacts.count)])
-    return mean_surface + mean_rise + uplift / case.contact.stiffness
+    The working height is the mean, over the window's steps, of the height at which the head
+    carries its uplift F0 statically: Σ_r k_r·(surface_r + rise_r)/K + F0/K over its rows
+    (K = Σ k_r), where rise_r is the static rise of the contact surface under every
+    pantograph's F0 (shared among its strips by stiffness) and the moving forces.
+    ``static_rise(dofs, weights, forces)`` is the solver's static response, (S, N, 4) ×
+    (S, N) -> (S, N), so that its own model of the catenary sets the height. The surface is
+    averaged over every step (wear varies on a short wavelength); the smooth static rise is
+    sampled, COMPLIANCE_SAMPLES per pantograph. The mean uplift (N) is the time mean of F0(v).
+    """
+    n_p = len(system.lumped)
+    if n_p == 0:
+        return np.zeros(0), np.zeros(0)
+    rows, case = system.rows, system.case
+    x0, x1 = case.window
+    offsets = np.array([p.offset for p in system.lumped])
+    share = rows.stiffness[:rows.moving] / np.bincount(rows.pantograph[:rows.moving],
+                                                       rows.stiffness[:rows.moving])[rows.pantograph[:rows.moving]]
+    surface_sum, count, uplift_sum = np.zeros(n_p), np.zeros(n_p), np.zeros(n_p)
+    first_in, last_in = np.full(n_p, n_steps), np.full(n_p, -1)
+    for first in range(0, n_steps, 65536):  # every step, in blocks of bounded memory
+        steps = np.arange(first, min(n_steps, first + 65536))
+        t = steps * system.dt
+        x = trajectory.position(t)
+        inside = (x[:, None] + offsets >= x0) & (x[:, None] + offsets <= x1)
+        surface = system.catenary.surface_height(x[:, None] + rows.offset[None, :rows.moving])
+        weighted = np.zeros((len(steps), n_p))
+        np.add.at(weighted.T, rows.pantograph[:rows.moving], (surface * share).T)
+        uplift = np.column_stack([p.uplift.force(3.6 * trajectory.speed(t)) for p in system.lumped])
+        surface_sum += np.where(inside, weighted, 0.0).sum(0)
+        uplift_sum += np.where(inside, uplift, 0.0).sum(0)
+        count += inside.sum(0)
+        hit = inside.any(0)
+        first_in = np.where(hit, np.minimum(first_in, steps[np.argmax(inside, 0)]), first_in)
+        last_in = np.where(hit, np.maximum(last_in, steps[len(steps) - 1 - np.argmax(inside[::-1], 0)]), last_in)
+    mean_uplift = uplift_sum / count
+
+    per_panto = max(1, COMPLIANCE_SAMPLES // n_p)
+    samples = np.unique(np.concatenate([np.linspace(a, b, min(b - a + 1, per_panto)).astype(np.int64)
+                                        for a, b in zip(first_in, last_in)]))
+    t = samples * system.dt
+    x = trajectory.position(t)
+    speed_kmh = 3.6 * trajectory.speed(t)
+    points = np.concatenate([x[:, None] + rows.offset[None, :rows.moving],
+                             x[:, None] + np.array([p.offset for p in system.moving_forces]).reshape(1, -1)], axis=1)
+    dofs, weights = system.catenary.locate(points)
+    f0 = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])
+    forces = np.concatenate([f0[:, rows.pantograph[:rows.moving]] * share,
+                             np.column_stack([p.uplift.force(speed_kmh) for p in system.moving_forces])
+                             if system.moving_forces else np.zeros((len(t), 0))], axis=1)
+    rise = static_rise(dofs, weights, forces)[:, :rows.moving]
+    weighted_rise = np.zeros((len(samples), n_p))
+    np.add.at(weighted_rise.T, rows.pantograph[:rows.moving], (rise * share).T)
+    mean_rise = np.empty(n_p)
+    for p in range(n_p):
+        keep = (samples >= first_in[p]) & (samples <= last_in[p])
+        mean_rise[p] = _step_mean(samples[keep], weighted_rise[keep, p])
+    total_stiffness = np.bincount(rows.pantograph[:rows.moving], rows.stiffness[:rows.moving])
+    return surface_sum / count + mean_rise + mean_uplift / total_stiffness, mean_uplift

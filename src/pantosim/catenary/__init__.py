@@ -1,18 +1,64 @@
-"""Catenary types. Each module builds, from its case section, a model that offers the
-solvers the same interface: sparse ``mass``/``stiffness``/``damping`` on its dynamic DOFs,
-``locate(x)``, ``element_of(x)`` and ``element_dofs`` for the contact geometry,
-``surface_height(x)`` and ``support_x``/``support_dofs``. Modes are cached by the matrices
-themselves (``cache.fingerprint``), so a model needs no key of its own.
-A new catenary type is a new module registered here.
+"""Catenary types, and the interface that every one of them offers the rest of pantosim.
+
+A catenary model is built from its case section (``build_catenary``) and implements
+``Catenary``: linear structural matrices on its dynamic DOFs, the geometry of points on its
+contact surface, and the quantities that outputs and reports need. Solvers, the simulator and
+the results see nothing else, so a new catenary type is a new module registered in BUILDERS
+(and a schema in ``case``). Modes are cached by the matrices themselves
+(``cache.fingerprint``), so a model needs no cache key of its own.
+
+Every point on the structure is a combination of POINT_DOFS dynamic DOFs (a Hermite beam
+element's end displacements and rotations). DOFs are numbered along x, so that the matrices
+are banded and the residual flexibility of the modal solver is local in DOF numbers.
 """
 
 from __future__ import annotations
 
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+
 from . import rigid
+from .interface import POINT_DOFS, FixedRows, OutsideStructure
+
+__all__ = ["BUILDERS", "POINT_DOFS", "Catenary", "FixedRows", "OutsideStructure", "build_catenary"]
+
+class Catenary(Protocol):
+    """What every catenary model provides. SI units; z up; x along the track."""
+
+    mass: sp.csr_matrix  # kg, over the dynamic DOFs
+    stiffness: sp.csr_matrix  # N/m
+    damping: sp.csr_matrix  # N·s/m
+    support_x: np.ndarray  # m, x of every support (for uplift outputs)
+    support_dofs: np.ndarray  # dynamic DOF of each support's vertical displacement, −1 if held
+    fixed_rows: FixedRows  # unilateral elements of the structure (none for a rigid bar)
+
+    @property
+    def n_dofs(self) -> int: ...
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """x of the contact surface's first and last point, m."""
+
+    def locate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Dynamic DOFs and weights (..., POINT_DOFS) of the contact surface at ``x`` (m): the
+        displacement there is (weights·u[dofs]).sum(-1), and the same weights spread a point
+        force. Raises OutsideStructure for x off the structure (no clipping)."""
+
+    def static_height(self, x: np.ndarray) -> np.ndarray:
+        """Height of the contact surface at rest under self-weight, m."""
+
+    def surface_height(self, x: np.ndarray) -> np.ndarray:
+        """Static height plus irregularities (wear) of the contact surface, m."""
+
+    def describe(self) -> dict:
+        """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""
+
 
 BUILDERS = {"rigid": rigid.build}
 
 
-def build_catenary(params):
+def build_catenary(params) -> Catenary:
     """Build the model of the case's ``[catenary]`` section."""
     return BUILDERS[params.type](params)

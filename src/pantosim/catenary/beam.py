@@ -21,33 +21,34 @@ def shape_functions(xi: np.ndarray, h: float) -> np.ndarray:
     )
 
 
-def stiffness(bending_stiffness: float, h: float) -> np.ndarray:
-    """Element bending stiffness matrix (4×4), N/m units on w and N·m on θ."""
-    return bending_stiffness / h**3 * np.array(
-        [
-            [12, 6 * h, -12, 6 * h],
-            [6 * h, 4 * h * h, -6 * h, 2 * h * h],
-            [-12, -6 * h, 12, -6 * h],
-            [6 * h, 2 * h * h, -6 * h, 4 * h * h],
-        ]
-    )
+def stiffness(bending_stiffness: float, h) -> np.ndarray:
+    """Element bending stiffness matrices (..., 4, 4) for element lengths ``h`` (m)."""
+    h = np.asarray(h, dtype=float)[..., None, None]
+    one = np.ones_like(h)
+    return bending_stiffness / h**3 * np.block([
+        [12 * one, 6 * h, -12 * one, 6 * h],
+        [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+        [-12 * one, -6 * h, 12 * one, -6 * h],
+        [6 * h, 2 * h * h, -6 * h, 4 * h * h],
+    ])
 
 
-def consistent_mass(mass_per_length: float, h: float) -> np.ndarray:
-    """Element consistent mass matrix (4×4)."""
-    return mass_per_length * h / 420 * np.array(
-        [
-            [156, 22 * h, 54, -13 * h],
-            [22 * h, 4 * h * h, 13 * h, -3 * h * h],
-            [54, 13 * h, 156, -22 * h],
-            [-13 * h, -3 * h * h, -22 * h, 4 * h * h],
-        ]
-    )
+def consistent_mass(mass_per_length: float, h) -> np.ndarray:
+    """Element consistent mass matrices (..., 4, 4) for element lengths ``h`` (m)."""
+    h = np.asarray(h, dtype=float)[..., None, None]
+    one = np.ones_like(h)
+    return mass_per_length * h / 420 * np.block([
+        [156 * one, 22 * h, 54 * one, -13 * h],
+        [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+        [54 * one, 13 * h, 156 * one, -22 * h],
+        [-13 * h, -3 * h * h, -22 * h, 4 * h * h],
+    ])
 
 
-def uniform_load(q: float, h: float) -> np.ndarray:
-    """Consistent nodal loads (4,) of a uniform distributed load q (N/m, z up)."""
-    return q * h / 12 * np.array([6, h, 6, -h])
+def uniform_load(q: float, h) -> np.ndarray:
+    """Consistent nodal loads (..., 4) of a uniform distributed load q (N/m, z up)."""
+    h = np.asarray(h, dtype=float)[..., None]
+    return q * h / 12 * np.concatenate([6 + 0 * h, h, 6 + 0 * h, -h], axis=-1)
 
 
 def element_dofs(n_elements: int) -> np.ndarray:

@@ -18,9 +18,9 @@ import scipy.sparse as sp
 from scipy.constants import g as STANDARD_GRAVITY
 from scipy.sparse.linalg import spsolve
 
-from ..case import RigidCatenary
 from ..irregularity import wear_profile
 from . import beam
+from .interface import FixedRows, OutsideStructure
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,9 +31,8 @@ class RigidCatenaryModel:
     sparse CSR matrices over the dynamic (unconstrained) DOFs; ``nodes`` the node x (m).
     """
 
-    params: RigidCatenary
+    params: object  # the case's [catenary] section (read by attribute; see ``build``)
     nodes: np.ndarray
-    element_length: float
     mass: sp.csr_matrix
     stiffness: sp.csr_matrix
     damping: sp.csr_matrix
@@ -41,21 +40,26 @@ class RigidCatenaryModel:
     static_profile: np.ndarray  # full DOF vector of z0 (m, rad)
     support_x: np.ndarray  # m
     support_dofs: np.ndarray  # dynamic DOF of each support's w, -1 where constrained
+    fixed_rows: FixedRows
 
     @property
     def n_dofs(self) -> int:
         return self.mass.shape[0]
 
     @property
-    def length(self) -> float:
-        return float(self.nodes[-1])
+    def extent(self) -> tuple[float, float]:
+        return float(self.nodes[0]), float(self.nodes[-1])
 
     @property
-    def span(self) -> float:
-        return self.params.span
+    def length(self) -> float:
+        return float(self.nodes[-1] - self.nodes[0])
+
+    def describe(self) -> dict:
+        return {"type": "rigid", "length_m": self.length, "span_m": self.params.span,
+                "n_spans": self.params.n_spans, "elements": len(self.nodes) - 1, "dofs": self.n_dofs}
 
     def locate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Dynamic DOFs (m, 4) and Hermite weights (m, 4) at positions ``x`` (m).
+        """Dynamic DOFs (..., 4) and Hermite weights (..., 4) at positions ``x`` (m).
 
         The displacement at x is ``(weights * u[dofs]).sum(-1)``; the same weights spread a
         point force onto the DOFs. Constrained DOFs get index 0 and weight 0.
@@ -64,15 +68,6 @@ class RigidCatenaryModel:
         dofs = self.dynamic_index[full]
         weights = np.where(dofs >= 0, weights, 0.0)
         return np.maximum(dofs, 0), weights
-
-    @property
-    def element_dofs(self) -> np.ndarray:
-        """Dynamic DOFs (n_el, 4) of every element (constrained ones as 0, as in ``locate``)."""
-        return np.maximum(self.dynamic_index[beam.element_dofs(len(self.nodes) - 1)], 0)
-
-    def element_of(self, x: np.ndarray) -> np.ndarray:
-        """Index of the element that holds each position ``x``."""
-        return _locate(x, self.element_length, len(self.nodes) - 1)[0]
 
     def static_height(self, x: np.ndarray) -> np.ndarray:
         """Static height z0 of the bar at ``x`` under self-weight and support deviations, m."""
@@ -88,7 +83,7 @@ class RigidCatenaryModel:
         return height
 
     def _locate_full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        element, weights = _locate(x, self.element_length, len(self.nodes) - 1)
+        element, weights = _locate(x, self.nodes)
         return 2 * element[..., None] + np.arange(4), weights
 
 
@@ -96,17 +91,17 @@ def build(params: RigidCatenary) -> RigidCatenaryModel:
     """Assemble the rigid catenary of a case."""
     per_span = max(1, math.ceil(params.span / params.element_length - 1e-9))
     n_el = per_span * params.n_spans
-    h = params.span / per_span
     nodes = np.linspace(0.0, params.length, n_el + 1)
     n_full = 2 * len(nodes)
 
     dofs = beam.element_dofs(n_el)
     rows = np.repeat(dofs, 4, axis=1).ravel()
     cols = np.tile(dofs, (1, 4)).ravel()
-    k_el = beam.stiffness(params.bending_stiffness, h).ravel()
-    m_el = beam.consistent_mass(params.mass_per_length, h).ravel()
-    stiffness = sp.coo_matrix((np.tile(k_el, n_el), (rows, cols)), shape=(n_full, n_full)).tocsr()
-    mass = sp.coo_matrix((np.tile(m_el, n_el), (rows, cols)), shape=(n_full, n_full)).tocsr()
+    lengths = np.diff(nodes)
+    k_el = beam.stiffness(params.bending_stiffness, lengths).ravel()
+    m_el = beam.consistent_mass(params.mass_per_length, lengths).ravel()
+    stiffness = sp.coo_matrix((k_el, (rows, cols)), shape=(n_full, n_full)).tocsr()
+    mass = sp.coo_matrix((m_el, (rows, cols)), shape=(n_full, n_full)).tocsr()
 
     support_nodes = np.arange(0, n_el + 1, per_span)
     support_w = 2 * support_nodes
@@ -117,7 +112,7 @@ def build(params: RigidCatenary) -> RigidCatenaryModel:
 
     lumped_x, lumped_m = _point_masses(params)
     if len(lumped_x):
-        element, weights = _locate(lumped_x, h, n_el)
+        element, weights = _locate(lumped_x, nodes)
         el_dofs = dofs[element]
         block = lumped_m[:, None, None] * weights[:, :, None] * weights[:, None, :]
         mass = mass + sp.coo_matrix(
@@ -133,7 +128,7 @@ def build(params: RigidCatenary) -> RigidCatenaryModel:
     dynamic_index = -np.ones(n_full, dtype=np.int64)
     dynamic_index[free] = np.arange(len(free))
 
-    profile = _static_profile(params, stiffness, mass, h, n_el, support_w, lumped_x, lumped_m)
+    profile = _static_profile(params, stiffness, nodes, support_w, lumped_x, lumped_m)
 
     def reduce(matrix):
         return matrix[free][:, free].tocsr()
@@ -141,7 +136,6 @@ def build(params: RigidCatenary) -> RigidCatenaryModel:
     return RigidCatenaryModel(
         params=params,
         nodes=nodes,
-        element_length=h,
         mass=reduce(mass),
         stiffness=reduce(stiffness),
         damping=reduce(damping),
@@ -149,6 +143,7 @@ def build(params: RigidCatenary) -> RigidCatenaryModel:
         static_profile=profile,
         support_x=nodes[support_nodes],
         support_dofs=dynamic_index[support_w],
+        fixed_rows=FixedRows.none(),
     )
 
 
@@ -166,11 +161,19 @@ def _point_masses(params: RigidCatenary) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(positions), np.concatenate(masses)
 
 
-def _locate(x: np.ndarray, h: float, n_el: int) -> tuple[np.ndarray, np.ndarray]:
-    """Element index and Hermite weights (…, 4) at positions x on a uniform mesh."""
+def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Element index and Hermite weights (…, 4) at positions x on a mesh with ``nodes`` (m).
+
+    Positions off the bar raise OutsideStructure; the last node belongs to the last element."""
     x = np.asarray(x, dtype=float)
-    element = np.clip(np.floor(x / h).astype(np.int64), 0, n_el - 1)
-    return element, beam.shape_functions(x / h - element, h)
+    tol = 1e-9 * (nodes[-1] - nodes[0])
+    outside = ~((x >= nodes[0] - tol) & (x <= nodes[-1] + tol))  # NaN is outside too
+    if outside.any():
+        bad = x[outside].flat[0]
+        raise OutsideStructure(f"x = {bad:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
+    element = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, len(nodes) - 2)
+    h = nodes[element + 1] - nodes[element]
+    return element, beam.shape_functions(np.clip((x - nodes[element]) / h, 0.0, 1.0), h)
 
 
 def support_heights(params: RigidCatenary) -> np.ndarray:
@@ -193,7 +196,7 @@ def _end_constraints(params: RigidCatenary, n_full: int) -> np.ndarray:
     return np.array(sorted(fixed), dtype=np.int64)
 
 
-def _static_profile(params, stiffness, mass, h, n_el, support_w, lumped_x, lumped_m) -> np.ndarray:
+def _static_profile(params, stiffness, nodes, support_w, lumped_x, lumped_m) -> np.ndarray:
     """z0 on all DOFs: supports held at their installed heights, the bar loaded by gravity."""
     n_full = stiffness.shape[0]
     prescribed = np.zeros(n_full)
@@ -203,12 +206,12 @@ def _static_profile(params, stiffness, mass, h, n_el, support_w, lumped_x, lumpe
     prescribed[support_w] = support_heights(params)
 
     load = np.zeros(n_full)
+    n_el = len(nodes) - 1
     if params.gravity:
         q = -params.mass_per_length * STANDARD_GRAVITY
-        # full-shape values: np.add.at mis-broadcasts a (4,) operand over (n_el, 4) indices
-        np.add.at(load, beam.element_dofs(n_el), np.tile(beam.uniform_load(q, h), (n_el, 1)))
+        np.add.at(load, beam.element_dofs(n_el), beam.uniform_load(q, np.diff(nodes)))
         if len(lumped_x):
-            element, weights = _locate(lumped_x, h, n_el)
+            element, weights = _locate(lumped_x, nodes)
             np.add.at(load, beam.element_dofs(n_el)[element], -STANDARD_GRAVITY * lumped_m[:, None] * weights)
     if not load.any() and not prescribed.any():
         return prescribed

@@ -1,6 +1,17 @@
-"""Time integrators of the assembled system. Each solver module offers
-``run(system, integrator, *, progress=None) -> History``; a new solver is a new module
-registered here.
+"""Time integrators of the assembled system.
+
+A solver module offers ``NAME`` and a ``Stepper(system, integrator)`` class with:
+
+- ``static_rise(dofs, weights, forces)``: the static rise (m) of the contact surface at points
+  (S, N, 4) under forces (S, N) at the same points, per sample, from the solver's own model;
+- ``start(chunk)``: the static equilibrium at the chunk's single step (step 0), as outputs;
+- ``advance(chunk)``: integrate the chunk's steps, returning ``ChunkOutputs``; raises
+  ``SimulationDiverged`` with the time and place;
+- ``get_state()`` / ``set_state(state)``: a deep copy of everything that carries over between
+  steps, and its restoration (rollback);
+- ``support_max``: the running maxima of the support displacements (m), and ``info`` (dict).
+
+A new solver is a new module registered here.
 """
 
 from __future__ import annotations

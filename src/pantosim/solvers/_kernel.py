@@ -1,12 +1,20 @@
-"""Compiled time loop of the modal solver: pure functions over flat arrays (numba).
+"""Compiled time loop of the modal solver: pure functions over named tuples of flat arrays.
 
 State: catenary modal coordinates η (m,) and pantograph DOFs q (d,) with their velocities and
-accelerations. Per step and retained mode the work is a few dozen flops: predictor, free
-response, contact sensitivities, active set, correction, output. Nothing is allocated inside
-the loop; every array is passed in. Running with NUMBA_DISABLE_JIT=1 gives the pure-Python path.
+accelerations. A step costs a few dozen flops per retained mode and contact row: predictor,
+free response, contact sensitivities, active set, correction, output. Nothing is allocated in
+the loop. The geometry of the moving points comes per chunk of steps (arrays indexed by the
+step within the chunk); the support sampling follows the absolute step, so a run cut into
+chunks of any size computes the same numbers. NUMBA_DISABLE_JIT=1 gives the pure-Python path.
+
+Contact rows (see ``contact``): row r joins collector DOF collector[r] of the pantographs (−1:
+the ground, a fixed unilateral element) to a point of the catenary; its gap is
+δ_r = q[c_r] − N_r·u − surface_r and its force stiffness[r]·max(0, δ_r).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -15,17 +23,132 @@ from ..contact import resolve_active_set
 
 # all fast-math flags except nnan/ninf, so that divergence (NaN, inf) is still detected
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+SUPPORT_BATCH = 128  # support samples per matrix product
+
+
+class Coefficients(NamedTuple):
+    """Newmark/HHT constants; the static step uses a0 = a1 = 0 and weight = 1."""
+
+    dt: float
+    alpha: float
+    beta: float
+    gamma: float
+    a0: float  # 1/(β dt²)
+    a1: float  # γ/(β dt)
+    weight: float  # 1 + α
+    support_every: int  # steps between support samples
+
+
+class Modes(NamedTuple):
+    """The catenary in modes, and the static flexibility G of the modes left out."""
+
+    phi: np.ndarray  # (n_dofs, m) mass-normalised shapes
+    inv_s: np.ndarray  # (m,) inverse of the diagonal effective stiffness
+    omega2: np.ndarray  # (m,) ω², 1/s²
+    cmod: np.ndarray  # (m,) modal damping, 1/s
+    band: np.ndarray  # (n_dofs, 2b + 1) G[i, i + k − b]: the residual flexibility near the diagonal, m/N
+
+
+class Chain(NamedTuple):
+    """The pantographs' DOFs (all chains, block diagonal) and their Newmark operators."""
+
+    inv_sp: np.ndarray  # (d, d) inverse effective matrix
+    tq: np.ndarray  # (d, d): response without contact = tq q + tv q̇ + ta q̈ + weight·inv_sp·F
+    tv: np.ndarray  # (d, d)
+    ta: np.ndarray  # (d, d)
+
+
+class Rows(NamedTuple):
+    """Contact rows over the steps of a chunk."""
+
+    collector: np.ndarray  # (R,) int: pantograph DOF, −1 for a fixed row
+    stiffness: np.ndarray  # (R,) N/m
+    dofs: np.ndarray  # (n, R, 4) int
+    weights: np.ndarray  # (n, R, 4)
+    surface: np.ndarray  # (n, R) m
+
+
+class Loads(NamedTuple):
+    """Applied loads over the steps of a chunk: moving constant forces (upward on the catenary)
+    and the pantographs' loads (uplift, car-body spring and dashpot, base motion)."""
+
+    dofs: np.ndarray  # (n, F, 4) int
+    weights: np.ndarray  # (n, F, 4)
+    values: np.ndarray  # (n, F) N
+    surface: np.ndarray  # (n, F) m, contact-surface height at rest under each force
+    pantograph: np.ndarray  # (n, d) N
+
+
+class Fixed(NamedTuple):
+    """Fixed output points: probes and supports, modes and residual flexibility there."""
+
+    probe_rows: np.ndarray  # (Q, m)
+    probe_residual: np.ndarray  # (n_dofs, Q)
+    support_rows_t: np.ndarray  # (m, S)
+    support_residual: np.ndarray  # (n_dofs, S)
+
+
+class State(NamedTuple):
+    """Everything that carries over from one step to the next."""
+
+    eta: np.ndarray
+    deta: np.ndarray
+    ddeta: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    fprev: np.ndarray  # (m,) modal load of the last step (HHT)
+    qload_prev: np.ndarray  # (d,) pantograph load of the last step (HHT)
+    active: np.ndarray  # (R,) bool, the last step's active rows
+    support_max: np.ndarray  # (S,) running maxima of the support displacement, m
+
+
+class Outputs(NamedTuple):
+    """Per-step results of a chunk."""
+
+    gap: np.ndarray  # (n, R) m
+    collector: np.ndarray  # (n, R) m, height of each row's collector (0 for fixed rows)
+    force_wire: np.ndarray  # (n, F) m
+    probe: np.ndarray  # (n, Q) m
+
+
+class Work(NamedTuple):
+    """Scratch arrays."""
+
+    upred: np.ndarray
+    vpred: np.ndarray
+    free: np.ndarray
+    fnew: np.ndarray
+    shapes: np.ndarray  # (max(1, R + F), m)
+    qpred: np.ndarray
+    qvpred: np.ndarray
+    qfree: np.ndarray
+    h: np.ndarray  # (R, R)
+    d0: np.ndarray
+    mult: np.ndarray
+    gap: np.ndarray
+    kappa: np.ndarray
+    force: np.ndarray
+    lcp: np.ndarray  # (R, R + 1)
+    batch: np.ndarray  # (K, m)
+    batch_residual: np.ndarray  # (K, S)
+    batch_modal: np.ndarray  # (K, S)
+
+
+def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int) -> Work:
+    r = n_rows
+    return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
+                np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
+                np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
+                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, n_supports)))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _contact_row(phi, dofs, weights, step, point, free, inv_s, out, row, prev):
-    """out[row] = Σ_l weights[step, point, l]·phi[dofs[step, point, l]]: the mode shapes at a
-    moving point. Returns their products with the free response, Σ φ·free, with themselves,
-    Σ φ²/s, and with row ``prev`` if prev ≥ 0, Σ φ·out[prev]/s (the next pantograph's coupling
-    comes in the same pass). Indices, not array views, keep reference counting out of the loop."""
-    d0, d1, d2, d3 = dofs[step, point, 0], dofs[step, point, 1], dofs[step, point, 2], dofs[step, point, 3]
-    w0, w1, w2 = weights[step, point, 0], weights[step, point, 1], weights[step, point, 2]
-    w3 = weights[step, point, 3]
+def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev):
+    """out[row] = the mode shapes at point ``point`` of step ``i``. Returns Σ φ·free, Σ φ²/s
+    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass)."""
+    d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
+    w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
     dot = 0.0
     self_ = 0.0
     cross = 0.0
@@ -40,175 +163,188 @@ def _contact_row(phi, dofs, weights, step, point, free, inv_s, out, row, prev):
     return dot, self_, cross
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _residual_pair(band, dofs, weights, i, a, b):
+    """N_aᵀ G N_b at step i: the left-out modes' static flexibility between rows a and b (m/N),
+    zero beyond the stored band."""
+    half = band.shape[1] // 2
+    total = 0.0
+    for k in range(4):
+        da = dofs[i, a, k]
+        wa = weights[i, a, k]
+        for l in range(4):
+            offset = dofs[i, b, l] - da
+            if -half <= offset <= half:
+                total += wa * weights[i, b, l] * band[da, offset + half]
+    return total
+
+
 @njit(cache=True, fastmath=FASTMATH)
-def run_steps(first, last, coef, modal, phi, panto, contact, forces, probes, supports, state, out, work):
-    """Advance steps first..last−1 (step 0 is the initial state). Returns −1, or the step at
-    which the run diverged (non-finite values or an unsettled active set).
-
-    coef: (dt, alpha, beta, gamma, a0, a1, weight, kc, support_every)
-    modal: (inv_s, omega2, cmod)                 each (m,)
-    panto: (mp, cp, kp, inv_sp, load_p, heads)   (d, d)… (d,), heads (P,)
-    contact: (cdofs (n, P, 4), cweights (n, P, 4), surface (n, P), cself (n, P))
-    forces: (fdofs (n, F, 4), fweights (n, F, 4), fvalues (F,), fsurface (n, F), fself (n, F))
-    probes: (rows (R, m) mode shapes there, residual (n_dofs, R) flexibility columns)
-    supports: (rows_t (m, S) mode shapes there, transposed; residual (n_dofs, S)); sampled every
-    support_every steps, in batches (see ``_flush_supports``)
-    cself/fself: residual flexibility of the left-out modes at each moving point under its own
-    force (m/N); it acts quasi-statically, in series with the modes.
-    state: (eta, deta, ddeta, q, dq, ddq, fprev (m,), qload_prev (d,), active (P,))
-    out: (force (n, P), head (n, P), wire (n, P), fwire (n, F), probe (n, R), support_max (S,))
-    work: (upred, vpred, free, fnew (m,), shapes (max(1, P + F), m), qpred, qvpred, qfree (d,),
-           tq, tv, ta (d, d), t0 (d,), h (P, P), d0, mult, gap (P,), lcp (P, P + 1),
-           batch (K, m), batch_residual, batch_modal (K, S))
-    """
-    dt, alpha, beta, gamma, a0, _, weight, kc, support_every = coef
-    inv_s, omega2, cmod = modal
-    mp, cp, kp, inv_sp, load_p, heads = panto
-    cdofs, cweights, surface, cself = contact
-    fdofs, fweights, fvalues, fsurface, fself = forces
-    probe_rows, probe_res = probes
-    support_rows_t, support_res = supports
-    eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active = state
-    o_force, o_head, o_wire, o_fwire, o_probe, o_support = out
-    (upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, tq, tv, ta, t0, h, d0, mult, gap, lcp,
+def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
+    """Advance the steps of a chunk; the chunk's step i is the run's step first + i (its
+    geometry and loads are row i of the chunk arrays). Returns −1, or the index i at which the run diverged (non-finite or runaway
+    values, or an active set that did not settle)."""
+    phi, inv_s, omega2, cmod, band = modes
+    inv_sp, tq, tv, ta = chain
+    collector, stiffness, rdofs, rweights, surface = rows
+    fdofs, fweights, fvalues, fsurface, panto_load = loads
+    probe_rows, probe_res, support_rows_t, support_res = fixed
+    eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
+    o_gap, o_collector, o_fwire, o_probe = out
+    (upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
      batch, batch_residual, batch_modal) = work
+    dt, alpha, beta, gamma, a0, _, weight, every = coef
 
+    n = o_gap.shape[0]
     m = eta.shape[0]
     d = q.shape[0]
-    n_p = heads.shape[0]
-    n_f = fvalues.shape[0]
-    every = int(support_every)
+    n_r = collector.shape[0]
+    n_f = fdofs.shape[1]
     n_s = support_res.shape[1]
     batched = 0
     sample = (first + every - 1) // every * every  # next sampled step (no division per step)
-    kappa = weight * kc
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
-    _pantograph_operators(mp, cp, kp, inv_sp, load_p, coef, tq, tv, ta, t0)
+    for r in range(n_r):
+        kappa[r] = weight * stiffness[r]
 
     _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free)
-    for step in range(first, last):
+    for i in range(n):
+        step = first + i
         # moving constant forces: their modal load at this step joins the free response
         if n_f > 0:
             for j in range(m):
                 fnew[j] = 0.0
             for f in range(n_f):
-                _contact_row(phi, fdofs, fweights, step, f, free, inv_s, shapes, n_p + f, -1)
-                value = fvalues[f]
+                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1)
+                value = fvalues[i, f]
                 for j in range(m):
-                    fnew[j] += value * shapes[n_p + f, j]
+                    fnew[j] += value * shapes[n_r + f, j]
             for j in range(m):
                 free[j] += weight * fnew[j] * inv_s[j]
 
         # pantographs (small dense blocks): Newmark prediction and response without contact
-        for i in range(d):
-            qpred[i] = q[i] + dt * dq[i] + c_u * ddq[i]
-            qvpred[i] = dq[i] + c_v * ddq[i]
-        for i in range(d):
-            total = t0[i]
-            for k in range(d):
-                total += tq[i, k] * q[k] + tv[i, k] * dq[k] + ta[i, k] * ddq[k]
-            if alpha != 0.0:
-                for k in range(d):
-                    total -= alpha * inv_sp[i, k] * qload_prev[k]
-            qfree[i] = total
+        for k in range(d):
+            qpred[k] = q[k] + dt * dq[k] + c_u * ddq[k]
+            qvpred[k] = dq[k] + c_v * ddq[k]
+        for k in range(d):
+            total = 0.0
+            for l in range(d):
+                total += (tq[k, l] * q[l] + tv[k, l] * dq[l] + ta[k, l] * ddq[l]
+                          + inv_sp[k, l] * (weight * panto_load[i, l] - alpha * qload_prev[l]))
+            qfree[k] = total
 
-        # contact sensitivities H = GᵀS⁻¹G and free gaps d0
-        for p in range(n_p):
-            dot, self_, cross = _contact_row(phi, cdofs, cweights, step, p, free, inv_s, shapes, p, p - 1)
-            d0[p] = qfree[heads[p]] - dot - surface[step, p]
-            h[p, p] = self_ + inv_sp[heads[p], heads[p]] + cself[step, p] / weight
-            if p > 0:
-                h[p - 1, p] = h[p, p - 1] = cross + inv_sp[heads[p - 1], heads[p]]
-        for p in range(n_p):  # couplings beyond neighbours (three or more pantographs)
-            for r in range(p + 2, n_p):
+        # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
+        for r in range(n_r):
+            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1)
+            c = collector[r]
+            d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
+            h[r, r] = self_ + (inv_sp[c, c] if c >= 0 else 0.0) + _residual_pair(band, rdofs, rweights, i, r, r) / weight
+            if r > 0:
+                p = collector[r - 1]
+                link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
+                h[r - 1, r] = h[r, r - 1] = cross + link + _residual_pair(band, rdofs, rweights, i, r - 1, r) / weight
+        for r in range(n_r):  # pairs beyond neighbours (three or more rows)
+            for s in range(r + 2, n_r):
                 total = 0.0
                 for j in range(m):
-                    total += shapes[p, j] * shapes[r, j] * inv_s[j]
-                h[p, r] = h[r, p] = total + inv_sp[heads[p], heads[r]]
-        if n_p > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
-            return step
+                    total += shapes[r, j] * shapes[s, j] * inv_s[j]
+                c, p = collector[r], collector[s]
+                link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
+                h[r, s] = h[s, r] = total + link + _residual_pair(band, rdofs, rweights, i, r, s) / weight
+        if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
+            return i
+        for r in range(n_r):
+            force[r] = stiffness[r] * max(gap[r], 0.0)
 
         # loads at this step, kept for HHT's α-weighting at the next
         if alpha != 0.0:
             for j in range(m):
                 total = fnew[j]
-                for p in range(n_p):
-                    total += shapes[p, j] * kc * max(gap[p], 0.0)
+                for r in range(n_r):
+                    total += shapes[r, j] * force[r]
                 fprev[j] = total
-            for i in range(d):
-                qload_prev[i] = load_p[i]
-            for p in range(n_p):
-                qload_prev[heads[p]] -= kc * max(gap[p], 0.0)
+            for k in range(d):
+                qload_prev[k] = panto_load[i, k]
+            for r in range(n_r):
+                if collector[r] >= 0:
+                    qload_prev[collector[r]] -= force[r]
 
         # correct; update velocities and accelerations, and predict the next step in one pass
-        for p in range(2, n_p):
-            c = mult[p]
+        for r in range(2, n_r):
+            c = mult[r]
             for j in range(m):
-                free[j] -= inv_s[j] * shapes[p, j] * c
-        c0 = mult[0] if n_p > 0 else 0.0
-        c1 = mult[1] if n_p > 1 else 0.0
+                free[j] -= inv_s[j] * shapes[r, j] * c
+        c0 = mult[0] if n_r > 0 else 0.0
+        c1 = mult[1] if n_r > 1 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
-                            shapes, c0, min(1, max(n_p, 1) - 1), c1, alpha != 0.0 or step == last - 1)
-        for i in range(d):
-            total = qfree[i]
-            for p in range(n_p):
-                total += inv_sp[i, heads[p]] * mult[p]
-            acc = a0 * (total - qpred[i])
-            ddq[i] = acc
-            dq[i] = qvpred[i] + gamma * dt * acc
-            q[i] = total
+                            shapes, c0, min(1, max(n_r, 1) - 1), c1, alpha != 0.0 or i == n - 1)
+        for k in range(d):
+            total = qfree[k]
+            for r in range(n_r):
+                if collector[r] >= 0:
+                    total += inv_sp[k, collector[r]] * mult[r]
+            acc = a0 * (total - qpred[k])
+            ddq[k] = acc
+            dq[k] = qvpred[k] + gamma * dt * acc
+            q[k] = total
 
         # outputs
-        for p in range(n_p):
-            if not abs(gap[p]) <= 1e30:  # false for NaN and inf too
-                return step
-            o_force[step, p] = kc * max(gap[p], 0.0)
-            o_head[step, p] = q[heads[p]]
-            o_wire[step, p] = q[heads[p]] - gap[p]
+        for r in range(n_r):
+            if not abs(gap[r]) <= 1e30:  # false for NaN and inf too
+                return i
+            o_gap[i, r] = gap[r]
+            o_collector[i, r] = q[collector[r]] if collector[r] >= 0 else 0.0
         for f in range(n_f):
             total = 0.0
             for j in range(m):
-                total += shapes[n_p + f, j] * eta[j]
-            o_fwire[step, f] = total + fsurface[step, f] + fself[step, f] * fvalues[f]
+                total += shapes[n_r + f, j] * eta[j]
+            wire = total + fsurface[i, f] + _residual_point(band, fdofs, fweights, i, f, rdofs, rweights, force,
+                                                            fvalues)
+            if not abs(wire) <= 1e30:
+                return i
+            o_fwire[i, f] = wire
         if probe_rows.shape[0] > 0:
-            _residual_deflection(probe_res, cdofs, cweights, o_force, fdofs, fweights, fvalues, step, o_probe, step)
+            _residual_deflection(probe_res, rdofs, rweights, force, fdofs, fweights, fvalues, i, o_probe, i)
             for r in range(probe_rows.shape[0]):
                 total = 0.0
                 for j in range(m):
                     total += probe_rows[r, j] * eta[j]
-                o_probe[step, r] += total
+                o_probe[i, r] += total
         if step == sample and n_s > 0:
             sample += every
-            _residual_deflection(support_res, cdofs, cweights, o_force, fdofs, fweights, fvalues, step,
+            _residual_deflection(support_res, rdofs, rweights, force, fdofs, fweights, fvalues, i,
                                  batch_residual, batched)
             for j in range(m):
                 batch[batched, j] = eta[j]
             batched += 1
             if batched == batch.shape[0]:
-                _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, o_support)
+                _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, support_max)
                 batched = 0
     if batched > 0:
-        _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, o_support)
+        _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, support_max)
     return -1
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _pantograph_operators(mp, cp, kp, inv_sp, load_p, coef, tq, tv, ta, t0):
-    """The pantographs' response without contact, qfree = Tq q + Tv q̇ + Ta q̈ + t0 (− α S⁻¹ F_n
-    for HHT): Newmark's predictor and right-hand side folded into three matrices."""
-    dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
-    c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
-    d = load_p.shape[0]
-    for i in range(d):
-        t0[i] = 0.0
-        for k in range(d):
-            t0[i] += inv_sp[i, k] * weight * load_p[k]
-            tq[i, k] = tv[i, k] = ta[i, k] = 0.0
-            for l in range(d):
-                e = a0 * mp[l, k] + weight * a1 * cp[l, k]  # S-weighted predictor terms
-                tq[i, k] += inv_sp[i, l] * (e + alpha * kp[l, k])
-                tv[i, k] += inv_sp[i, l] * (dt * e - (weight - alpha) * cp[l, k])
-                ta[i, k] += inv_sp[i, l] * (c_u * e - weight * c_v * cp[l, k])
+def _residual_point(band, pdofs, pweights, i, point, rdofs, rweights, force, fvalues):
+    """The left-out modes' static deflection at moving force ``point`` under the row forces and
+    every moving force (quasi-static, m)."""
+    half = band.shape[1] // 2
+    total = 0.0
+    for k in range(4):
+        da = pdofs[i, point, k]
+        wa = pweights[i, point, k]
+        for r in range(rdofs.shape[1]):
+            for l in range(4):
+                offset = rdofs[i, r, l] - da
+                if -half <= offset <= half:
+                    total += wa * rweights[i, r, l] * force[r] * band[da, offset + half]
+        for f in range(pdofs.shape[1]):
+            for l in range(4):
+                offset = pdofs[i, f, l] - da
+                if -half <= offset <= half:
+                    total += wa * pweights[i, f, l] * fvalues[i, f] * band[da, offset + half]
+    return total
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -254,25 +390,24 @@ def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upre
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _residual_deflection(residual, cdofs, cweights, contact_force, fdofs, fweights, fvalues, step, out, row):
+def _residual_deflection(residual, rdofs, rweights, force, fdofs, fweights, fvalues, i, out, row):
     """out[row] = the left-out modes' quasi-static deflection at fixed points (probes, supports)
-    under the contact and moving forces of ``step``. residual is (n_dofs, R), so that the few
-    DOFs under a moving point give contiguous rows."""
-    n_r = residual.shape[1]
-    for r in range(n_r):
+    under the row and moving forces of step i. residual is (n_dofs, Q), so that the few DOFs
+    under a moving point give contiguous rows."""
+    n_q = residual.shape[1]
+    for r in range(n_q):
         out[row, r] = 0.0
-    for p in range(cdofs.shape[1]):  # inner loops run along contiguous rows of residual
-        force = contact_force[step, p]
+    for p in range(rdofs.shape[1]):  # inner loops run along contiguous rows of residual
         for l in range(4):
-            w = cweights[step, p, l] * force
-            dof = cdofs[step, p, l]
-            for r in range(n_r):
+            w = rweights[i, p, l] * force[p]
+            dof = rdofs[i, p, l]
+            for r in range(n_q):
                 out[row, r] += w * residual[dof, r]
     for f in range(fdofs.shape[1]):
         for l in range(4):
-            w = fweights[step, f, l] * fvalues[f]
-            dof = fdofs[step, f, l]
-            for r in range(n_r):
+            w = fweights[i, f, l] * fvalues[i, f]
+            dof = fdofs[i, f, l]
+            for r in range(n_q):
                 out[row, r] += w * residual[dof, r]
 
 
@@ -285,15 +420,3 @@ def _flush_supports(batch, batch_residual, batch_modal, rows_t, count, support_m
     for i in range(count):
         for r in range(support_max.shape[0]):
             support_max[r] = max(support_max[r], batch_modal[i, r] + batch_residual[i, r])
-
-
-SUPPORT_BATCH = 128  # support samples per matrix product
-
-
-def allocate_work(m: int, d: int, n_p: int, n_f: int, n_supports: int):
-    """Scratch arrays for run_steps."""
-    return (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, n_p + n_f), m)),
-            np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((d, d)), np.zeros((d, d)), np.zeros((d, d)), np.zeros(d),
-            np.zeros((n_p, n_p)), np.zeros(n_p), np.zeros(n_p), np.zeros(n_p), np.zeros((n_p, n_p + 1)),
-            np.zeros((SUPPORT_BATCH, m)), np.zeros((SUPPORT_BATCH, n_supports)),
-            np.zeros((SUPPORT_BATCH, n_supports)))

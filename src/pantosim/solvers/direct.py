@@ -2,102 +2,179 @@
 
 The effective matrix S = M/(βdt²) + (1+α)γ/(βdt)·C + (1+α)·K is banded and positive definite;
 it is factored once (banded Cholesky). Each step solves S against the known right-hand side
-and against the pantographs' contact vectors in one banded back-substitution (O(n) work), then
+and against the contact rows' vectors in one banded back-substitution (O(n) work), then
 resolves the contact active set on the small gap system (a low-rank update of S).
-This is the reference solver: plain NumPy/SciPy, with an optional per-step observer.
+This is the reference solver: plain NumPy/SciPy.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import copy
+from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..contact import contact_force, resolve_active_set
 from ..errors import SimulationDiverged
 from ..integrators import Newmark
 from ..linalg import BandedCholesky
-from ..system import System, gap_vectors
-from .history import History
+from ..system import Chunk, System
+from .history import ChunkOutputs
 
 NAME = "direct"
 
 
-def run(
-    system: System,
-    integrator: Newmark,
-    *,
-    progress: Callable[[int], None] | None = None,
-    observer: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
-) -> History:
-    """Integrate ``system`` over all its steps.
+@dataclass
+class _State:
+    u: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    load: np.ndarray  # applied load of the last step (HHT)
+    contact_load: np.ndarray  # contact load of the last step (HHT)
+    active: np.ndarray
+    support_max: np.ndarray
 
-    ``progress(steps_done)`` is called now and then; ``observer(step, u, v)`` after every step.
-    """
-    m, c, k = system.mass, system.damping, system.stiffness
-    alpha, dt = integrator.alpha, integrator.dt
-    beta, gamma = integrator.beta, integrator.gamma
-    a0, a1 = integrator.mass_factor, integrator.velocity_factor
-    weight = integrator.stiffness_factor
-    effective = a0 * m + integrator.damping_factor * c + weight * k
-    factor = BandedCholesky(effective)
 
-    contacts = system.contacts
-    n_c = contacts.count
-    kappa = weight * system.contact_stiffness
-    history = History.allocate(system)
+class Stepper:
+    """Steps a system on its full finite-element matrices; see ``pantosim.solvers``."""
 
-    u = system.initial_displacement.copy()
-    v = np.zeros_like(u)
-    a = np.zeros_like(u)
-    load = system.load + system.force_vectors(0)
-    contact_load = np.zeros_like(u)
-    active = np.ones(n_c, dtype=np.bool_)
-    multiplier, gap = np.zeros(n_c), np.zeros(n_c)
-    work = np.zeros((n_c, n_c + 1))
-    g = gap_vectors(system, 0)
-    gap[:] = g.T @ u - system.surface[0]
-    active[:] = gap > 0
-    contact_load[:] = -g @ contact_force(gap, system.contact_stiffness)
-    history.record(0, u, gap, system)
-    if observer is not None:
-        observer(0, u, v)
+    def __init__(self, system: System, integrator: Newmark):
+        self.system, self.integrator = system, integrator
+        cat = system.catenary
+        self.n_cat = cat.n_dofs
+        self.mass = sp.block_diag([cat.mass, sp.csr_matrix(system.chain_mass)], format="csr")
+        self.damping = sp.block_diag([cat.damping, sp.csr_matrix(system.chain_damping)], format="csr")
+        self.stiffness = sp.block_diag([cat.stiffness, sp.csr_matrix(system.chain_stiffness)], format="csr")
+        it = integrator
+        effective = it.mass_factor * self.mass + it.damping_factor * self.damping + it.stiffness_factor * self.stiffness
+        self._factor = BandedCholesky(effective)
+        self._kappa = it.stiffness_factor * system.rows.stiffness
+        n, n_r = self.mass.shape[0], system.rows.count
+        self._state = _State(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
+                             np.ones(n_r, dtype=np.bool_), np.where(cat.support_dofs >= 0, -np.inf, 0.0))
+        self.info = {"n_dofs": int(n)}
 
-    rhs = np.zeros((len(u), 1 + n_c), order="F")  # LAPACK order: no copy per step
-    step = 0
-    try:
-        with np.errstate(over="raise", invalid="raise"):
-            for step in range(1, system.n_steps):
-                u_pred = u + dt * v + dt * dt * (0.5 - beta) * a
-                v_pred = v + (1.0 - gamma) * dt * a
-                new_load = system.load + system.force_vectors(step) if system.forces.count else system.load
-                known = m @ (a0 * u_pred) + weight * (c @ (a1 * u_pred - v_pred)) + weight * new_load
-                if alpha != 0.0:
-                    known += alpha * (c @ v + k @ u - load - contact_load)
-                g = gap_vectors(system, step)
-                rhs[:, 0] = known
-                rhs[:, 1:] = g
-                solved = factor.solve(rhs)
-                u_free, z = solved[:, 0], solved[:, 1:]
-                d0 = g.T @ u_free - system.surface[step]
-                if n_c and resolve_active_set(g.T @ z, d0, kappa, active, multiplier, gap, work) < 0:
-                    raise SimulationDiverged(system.time[step], system.train_x[step],
-                                             "contact active set did not settle")
-                u_new = u_free + z @ multiplier
-                a = a0 * (u_new - u_pred)
-                v = v_pred + gamma * dt * a
-                u = u_new
-                load = new_load
-                contact_load = -g @ (contact_force(gap, system.contact_stiffness))
-                history.record(step, u, gap, system)
-                if observer is not None:
-                    observer(step, u, v)
-                if progress is not None and step % 2000 == 0:
-                    progress(step)
-    except FloatingPointError as err:
-        raise SimulationDiverged(system.time[step], system.train_x[step], f"floating-point {err}") from None
-    if not np.isfinite(u).all():
-        raise SimulationDiverged(system.time[-1], system.train_x[-1], "non-finite displacements")
-    if progress is not None:
-        progress(system.n_steps)
-    return history
+    @property
+    def support_max(self) -> np.ndarray:
+        return self._state.support_max.copy()
+
+    def static_rise(self, dofs, weights, forces) -> np.ndarray:
+        """Static rise at points (S, N, 4) under forces (S, N) at them, m: banded solves with K."""
+        n_samples, n_points = forces.shape
+        rise = np.zeros((n_samples, n_points))
+        factor = BandedCholesky(self.system.catenary.stiffness)
+        for rows in np.array_split(np.arange(n_samples), max(1, n_samples // 256)):
+            loads = np.zeros((self.n_cat, len(rows)))
+            columns = np.broadcast_to(np.arange(len(rows))[:, None, None], dofs[rows].shape)
+            np.add.at(loads, (dofs[rows], columns), weights[rows] * forces[rows][..., None])
+            deflection = factor.solve(loads)
+            rise[rows] = (weights[rows] * deflection[dofs[rows], columns]).sum(-1)
+        return rise
+
+    def _vectors(self, chunk: Chunk, i: int) -> np.ndarray:
+        """Dense gap vectors (n, R) at chunk step i: +1 on the collector, −N on the catenary."""
+        rows = self.system.rows
+        g = np.zeros((self.mass.shape[0], rows.count))
+        for r in range(rows.count):
+            np.add.at(g[:, r], chunk.row_dofs[i, r], -chunk.row_weights[i, r])
+            if rows.collector[r] >= 0:
+                g[self.n_cat + rows.collector[r], r] = 1.0
+        return g
+
+    def _load(self, chunk: Chunk, i: int) -> np.ndarray:
+        load = np.zeros(self.mass.shape[0])
+        for f in range(chunk.force_values.shape[1]):
+            np.add.at(load, chunk.force_dofs[i, f], chunk.force_values[i, f] * chunk.force_weights[i, f])
+        load[self.n_cat:] = chunk.pantograph_load[i]
+        return load
+
+    def _record(self, chunk: Chunk, i: int, out: ChunkOutputs, u: np.ndarray, gap: np.ndarray) -> None:
+        s, state = self.system, self._state
+        collector = s.rows.collector
+        heads = np.where(collector >= 0, u[self.n_cat + np.maximum(collector, 0)], 0.0)
+        out.gap[i] = gap
+        out.collector[i] = heads
+        if chunk.force_values.shape[1]:
+            out.force_wire[i] = (chunk.force_weights[i] * u[chunk.force_dofs[i]]).sum(-1) + chunk.force_surface[i]
+        if len(s.probe_x):
+            out.probe[i] = (s.probe_weights * u[s.probe_dofs]).sum(-1)
+        if (chunk.first + i) % s.support_every == 0:
+            supports = s.catenary.support_dofs  # held supports (−1) stay at their initial 0
+            free = supports >= 0
+            state.support_max[free] = np.maximum(state.support_max[free], u[supports[free]])
+
+    def start(self, chunk: Chunk) -> ChunkOutputs:
+        """The static equilibrium at the chunk's step, with the contact active set resolved."""
+        s, state = self.system, self._state
+        out = ChunkOutputs.allocate(1, s.rows.count, chunk.force_values.shape[1], len(s.probe_x))
+        g = self._vectors(chunk, 0)
+        load = self._load(chunk, 0)
+        factor = BandedCholesky(self.stiffness)
+        with np.errstate(all="ignore"):  # overflow shows up as non-finite values, checked below
+            solved = factor.solve(np.column_stack([load, g]))
+            u0, z = solved[:, 0], solved[:, 1:]
+            h, d0 = g.T @ z, g.T @ u0 - chunk.row_surface[0]
+        count = s.rows.count
+        multiplier, gap = np.zeros(count), np.zeros(count)
+        solves = resolve_active_set(h, d0, s.rows.stiffness, state.active, multiplier, gap,
+                                    np.zeros((count, count + 1))) if count else 1
+        with np.errstate(all="ignore"):
+            u = u0 + z @ multiplier
+        if solves < 0 or not np.isfinite(u).all():
+            raise SimulationDiverged(float(chunk.time[0]), float(chunk.train_x[0]),
+                                     "no finite, consistent static equilibrium with the contacts")
+        state.u[:] = u
+        state.load[:] = load
+        state.contact_load[:] = -g @ contact_force(gap, s.rows.stiffness)
+        self._record(chunk, 0, out, u, gap)
+        return out
+
+    def advance(self, chunk: Chunk) -> ChunkOutputs:
+        s, it, state = self.system, self.integrator, self._state
+        m, c, k = self.mass, self.damping, self.stiffness
+        alpha, dt, beta, gamma = it.alpha, it.dt, it.beta, it.gamma
+        a0, a1, weight = it.mass_factor, it.velocity_factor, it.stiffness_factor
+        n_r = s.rows.count
+        out = ChunkOutputs.allocate(chunk.size, n_r, chunk.force_values.shape[1], len(s.probe_x))
+        multiplier, gap, work = np.zeros(n_r), np.zeros(n_r), np.zeros((n_r, n_r + 1))
+        rhs = np.zeros((m.shape[0], 1 + n_r), order="F")  # LAPACK order: no copy per step
+        u, v, a = state.u, state.v, state.a
+        i = 0
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                for i in range(chunk.size):
+                    u_pred = u + dt * v + dt * dt * (0.5 - beta) * a
+                    v_pred = v + (1.0 - gamma) * dt * a
+                    new_load = self._load(chunk, i)
+                    known = m @ (a0 * u_pred) + weight * (c @ (a1 * u_pred - v_pred)) + weight * new_load
+                    if alpha != 0.0:
+                        known += alpha * (c @ v + k @ u - state.load - state.contact_load)
+                    g = self._vectors(chunk, i)
+                    rhs[:, 0] = known
+                    rhs[:, 1:] = g
+                    solved = self._factor.solve(rhs)
+                    u_free, z = solved[:, 0], solved[:, 1:]
+                    d0 = g.T @ u_free - chunk.row_surface[i]
+                    if n_r and resolve_active_set(g.T @ z, d0, self._kappa, state.active, multiplier, gap, work) < 0:
+                        raise SimulationDiverged(float(chunk.time[i]), float(chunk.train_x[i]),
+                                                 "contact active set did not settle")
+                    u_new = u_free + z @ multiplier
+                    a = a0 * (u_new - u_pred)
+                    v = v_pred + gamma * dt * a
+                    u = u_new
+                    state.load[:] = new_load
+                    state.contact_load[:] = -g @ contact_force(gap, s.rows.stiffness)
+                    self._record(chunk, i, out, u, gap)
+        except FloatingPointError as err:
+            raise SimulationDiverged(float(chunk.time[i]), float(chunk.train_x[i]), f"floating-point {err}") from None
+        if not np.isfinite(u).all():
+            raise SimulationDiverged(float(chunk.time[-1]), float(chunk.train_x[-1]), "non-finite displacements")
+        state.u, state.v, state.a = u, v, a
+        return out
+
+    def get_state(self) -> _State:
+        return copy.deepcopy(self._state)
+
+    def set_state(self, state: _State) -> None:
+        self._state = copy.deepcopy(state)

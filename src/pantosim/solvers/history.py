@@ -1,4 +1,4 @@
-"""Time histories that every solver fills, step by step, for the results."""
+"""What every solver returns per chunk of steps, and the run's history built from those chunks."""
 
 from __future__ import annotations
 
@@ -6,47 +6,48 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..contact import contact_force
-from ..system import System
+
+@dataclass(eq=False)
+class ChunkOutputs:
+    """Per-step outputs of a chunk of steps. Heights in m (z up)."""
+
+    gap: np.ndarray  # (n, R) contact-row gaps (penetration), m
+    collector: np.ndarray  # (n, R) height of each row's collector (the head), 0 for fixed rows
+    force_wire: np.ndarray  # (n, F) contact-surface height under each moving force
+    probe: np.ndarray  # (n, Q) dynamic displacement u at the probes
+
+    @classmethod
+    def allocate(cls, n: int, n_rows: int, n_forces: int, n_probes: int) -> ChunkOutputs:
+        return cls(np.zeros((n, n_rows)), np.zeros((n, n_rows)), np.zeros((n, n_forces)), np.zeros((n, n_probes)))
 
 
 @dataclass(eq=False)
 class History:
-    """Per-step outputs. Heights in m (z up), forces in N."""
+    """The chunks of a run in order, with the train's position and speed at each step."""
 
-    contact_force: np.ndarray  # (n_steps, n_contacts)
-    head_height: np.ndarray  # (n_steps, n_contacts)
-    wire_height: np.ndarray  # (n_steps, n_contacts) contact surface at the contact point
-    force_wire_height: np.ndarray  # (n_steps, n_forces) wire under each moving force
-    probe_displacement: np.ndarray  # (n_steps, n_probes) dynamic displacement u at probes
-    support_uplift_max: np.ndarray  # (n_supports,) max over time of u at each support
-    info: dict = field(default_factory=dict)  # solver facts for the summary's "run" section
+    chunks: list = field(default_factory=list)  # (first step, train_x, speed, ChunkOutputs)
 
-    @classmethod
-    def allocate(cls, system: System) -> History:
-        n, n_c, n_f = system.n_steps, system.contacts.count, system.forces.count
-        return cls(
-            contact_force=np.zeros((n, n_c)),
-            head_height=np.zeros((n, n_c)),
-            wire_height=np.zeros((n, n_c)),
-            force_wire_height=np.zeros((n, n_f)),
-            probe_displacement=np.zeros((n, len(system.probe_x))),
-            support_uplift_max=np.where(system.catenary.support_dofs >= 0, -np.inf, 0.0),
-        )
+    @property
+    def steps(self) -> int:
+        return sum(len(x) for _, x, _, _ in self.chunks)
 
-    def record(self, step: int, u: np.ndarray, gap: np.ndarray, system: System) -> None:
-        """Store step ``step`` from the full displacement vector ``u`` and the contact gaps."""
-        forces = system.forces
-        self.head_height[step] = u[system.heads]
-        self.wire_height[step] = u[system.heads] - gap
-        self.contact_force[step] = contact_force(gap, system.contact_stiffness)
-        if forces.count:
-            self.force_wire_height[step] = (forces.weights[step] * u[forces.dofs[step]]).sum(-1) + \
-                system.force_surface[step]
-        if len(system.probe_x):
-            self.probe_displacement[step] = (system.probe_weights * u[system.probe_dofs]).sum(-1)
-        if step % system.support_every:
-            return
-        supports = system.catenary.support_dofs  # held supports (−1) stay at their initial 0
-        free = supports >= 0
-        self.support_uplift_max[free] = np.maximum(self.support_uplift_max[free], u[supports[free]])
+    def append(self, first: int, train_x: np.ndarray, speed: np.ndarray, outputs: ChunkOutputs) -> None:
+        self.chunks.append((first, train_x, speed, outputs))
+
+    def truncate(self, steps: int) -> None:
+        """Keep the first ``steps`` steps (a state restored to an earlier step)."""
+        kept = []
+        for first, x, v, out in self.chunks:
+            if first >= steps:
+                break
+            n = min(len(x), steps - first)
+            kept.append((first, x[:n], v[:n], ChunkOutputs(out.gap[:n], out.collector[:n], out.force_wire[:n],
+                                                           out.probe[:n])))
+        self.chunks = kept
+
+    def joined(self) -> tuple[np.ndarray, np.ndarray, ChunkOutputs]:
+        """train_x (n,), speed (n,) and the outputs of every step so far, concatenated."""
+        outs = [c[3] for c in self.chunks]
+        return (np.concatenate([c[1] for c in self.chunks]), np.concatenate([c[2] for c in self.chunks]),
+                ChunkOutputs(*(np.concatenate([getattr(o, name) for o in outs])
+                               for name in ("gap", "collector", "force_wire", "probe"))))

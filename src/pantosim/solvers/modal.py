@@ -1,119 +1,136 @@
 """Modal solver: the catenary in mass-normalised modes up to a cut-off, pantographs in their
-own coordinates, and the whole time loop in one compiled kernel (``_kernel.run_steps``).
+own coordinates, and the time loop in one compiled kernel (``_kernel.run_steps``).
 
 The catenary is linear, so in modal coordinates the effective matrix of the Newmark/HHT step
-is diagonal and a step costs a few flops per retained mode and pantograph. Modal damping is the
-diagonal of ΦᵀCΦ: exact for Rayleigh damping; the coupling that discrete suspension dashpots
-would add between modes is dropped. The static gravity profile and the irregularities enter
-through the contact-surface height exactly as in the direct solver, and the first step is the
-modal model's own static equilibrium, so a truncated model starts without a transient.
+is diagonal and a step costs a few flops per retained mode and contact row. Modal damping is
+the diagonal of ΦᵀCΦ: exact for Rayleigh damping; the coupling that discrete suspension
+dashpots would add between modes is dropped. The modes left out act quasi-statically through
+their residual flexibility G = K⁻¹ − ΦΛ⁻¹Φᵀ, between every pair of contact rows within its
+band (``modes.residual_band``) and at probes and supports, so the quasi-static response is
+exact at any cut-off. The static gravity profile and the irregularities enter through the
+contact-surface height exactly as in the direct solver, and the first step is the modal
+model's own static equilibrium, so a truncated model starts without a transient.
 """
 
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
 
 from ..cache import cached, fingerprint
-from ..errors import SimulationDiverged
+from ..errors import CaseError, SimulationDiverged
 from ..integrators import Newmark
-from ..modes import catenary_modes, residual_blocks, residual_columns
-from ..system import System
+from ..modes import catenary_modes, residual_band, residual_between, residual_columns
+from ..system import Chunk, System
 from . import _kernel
-from .history import History
+from .history import ChunkOutputs
 
 NAME = "modal"
-CHUNK = 25_000  # steps per kernel call, between progress reports
 
 
-def run(system: System, integrator: Newmark, *, progress=None) -> History:
-    """Integrate ``system`` with the catenary in modal coordinates."""
-    started = time.perf_counter()
-    catenary = system.catenary
-    cutoff = system.case.run.mode_cutoff_hz
-    freqs, phi = catenary_modes(catenary, cutoff_hz=cutoff)
-    if len(freqs) == 0:
-        raise SimulationDiverged(0.0, float(system.train_x[0]),
-                                 f"no catenary mode lies below run.mode_cutoff_hz = {cutoff} Hz")
-    phi = np.ascontiguousarray(phi)
-    supports = catenary.support_dofs
-    held = supports < 0
-    free_supports = np.flatnonzero(~held)
-    unit = np.zeros((len(free_supports), catenary.n_dofs))
-    unit[np.arange(len(free_supports)), supports[free_supports]] = 1.0
-    blocks, support_res = cached(
-        ("residual", fingerprint(catenary.stiffness, catenary.mass, catenary.element_dofs, supports), cutoff),
-        lambda: (residual_blocks(catenary, freqs, phi, catenary.element_dofs),
-                 residual_columns(catenary, freqs, phi, unit)))
-    probe_loads = np.zeros((len(system.probe_x), catenary.n_dofs))
-    for r in range(len(system.probe_x)):
-        np.add.at(probe_loads[r], system.probe_dofs[r], system.probe_weights[r])
-    probe_res = residual_columns(catenary, freqs, phi, probe_loads)
-    omega2 = (2 * np.pi * freqs) ** 2
-    cmod = np.einsum("ij,ij->j", phi, catenary.damping @ phi)
-    n_c = catenary.n_dofs
-    mp, cp, kp = (matrix[n_c:, n_c:].toarray() for matrix in (system.mass, system.damping, system.stiffness))
-    modes_s = time.perf_counter() - started  # eigensolver (or its cache) and residual flexibility
+class Stepper:
+    """Steps a system in modal coordinates; see ``pantosim.solvers`` for the interface."""
 
-    heads = (system.heads - n_c).astype(np.int64)
-    load_p = system.load[n_c:].copy()
-    history = History.allocate(system)
-    support_max = np.full(len(free_supports), -np.inf)
-    out = (history.contact_force, history.head_height, history.wire_height, history.force_wire_height,
-           history.probe_displacement, support_max)
-    contact = (system.contacts.dofs, system.contacts.weights, system.surface,
-               _self_flexibility(catenary, blocks, system.contacts))
-    forces = (system.forces.dofs, system.forces.weights, system.force_values, system.force_surface,
-              _self_flexibility(catenary, blocks, system.forces))
-    probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, phi.shape[1])
-    probes = (probe_rows, np.ascontiguousarray(probe_res.T))
-    support_arrays = (np.ascontiguousarray(phi[supports[free_supports]].T), np.ascontiguousarray(support_res.T))
-    m, d, n_p = len(freqs), len(load_p), system.contacts.count
-    state = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
-             np.zeros(m), np.zeros(d), np.ones(n_p, dtype=np.bool_))
-    work = _kernel.allocate_work(m, d, n_p, system.forces.count, len(free_supports))
-    kc = system.contact_stiffness
-    every = float(system.support_every)
+    def __init__(self, system: System, integrator: Newmark):
+        started = time.perf_counter()
+        self.system, self.integrator = system, integrator
+        catenary = system.catenary
+        cutoff = system.case.run.mode_cutoff_hz
+        freqs, phi = catenary_modes(catenary, cutoff_hz=cutoff)
+        if len(freqs) == 0:
+            lowest = catenary_modes(catenary, count=1)[0][0]
+            raise CaseError(f"no catenary mode lies below {cutoff} Hz (the first is at {lowest:.4g} Hz); "
+                            "raise the cut-off", key="run.mode_cutoff_hz")
+        phi = np.ascontiguousarray(phi)
+        supports = catenary.support_dofs
+        self._free_supports = np.flatnonzero(supports >= 0)
+        unit = np.zeros((len(self._free_supports), catenary.n_dofs))
+        unit[np.arange(len(self._free_supports)), supports[self._free_supports]] = 1.0
+        band, support_res = cached(
+            ("residual band", fingerprint(catenary.stiffness, catenary.mass, supports), cutoff),
+            lambda: (residual_band(catenary, freqs, phi), residual_columns(catenary, freqs, phi, unit)))
+        probe_loads = np.zeros((len(system.probe_x), catenary.n_dofs))
+        for r in range(len(system.probe_x)):
+            np.add.at(probe_loads[r], system.probe_dofs[r], system.probe_weights[r])
+        probe_res = residual_columns(catenary, freqs, phi, probe_loads)
+        omega2 = (2 * np.pi * freqs) ** 2
+        cmod = np.einsum("ij,ij->j", phi, catenary.damping @ phi)
+        self._phi, self._omega2, self._cmod, self._band = phi, omega2, cmod, band
+        probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, len(freqs))
+        self._fixed = _kernel.Fixed(probe_rows, np.ascontiguousarray(probe_res.T),
+                                    np.ascontiguousarray(phi[supports[self._free_supports]].T),
+                                    np.ascontiguousarray(support_res.T))
+        m, d, n_r = len(freqs), system.chain_dofs, system.rows.count
+        self._state = _kernel.State(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
+                                    np.zeros(m), np.zeros(d), np.ones(n_r, dtype=np.bool_),
+                                    np.full(len(self._free_supports), -np.inf))
+        self._work = _kernel.allocate_work(m, d, n_r, len(system.moving_forces), len(self._free_supports))
+        self._dynamic = self._operators(integrator.mass_factor, integrator.velocity_factor,
+                                        integrator.damping_factor, integrator.stiffness_factor)
+        self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff), "highest_mode_hz": float(freqs[-1]),
+                     "residual_band_dofs": int(band.shape[1] // 2),
+                     "modal_setup_s": time.perf_counter() - started, "loop_time_s": 0.0}
 
-    def advance(first, last, coef, inv_s, inv_sp):
-        failed = _kernel.run_steps(first, last, coef, (inv_s, omega2, cmod), phi,
-                                   (mp, cp, kp, inv_sp, load_p, heads), contact, forces, probes,
-                                   support_arrays, state, out, work)
+    def _operators(self, a0: float, a1: float, damping_factor: float, weight: float):
+        """Kernel coefficients, modal effective inverse and pantograph operators for a step with
+        effective matrix a0·M + damping_factor·C + weight·K (a0 = 0, weight = 1: statics)."""
+        s = self.system
+        it = self.integrator
+        coef = _kernel.Coefficients(it.dt, it.alpha, it.beta, it.gamma, a0, a1, weight, s.support_every)
+        inv_s = 1.0 / (a0 + damping_factor * self._cmod + weight * self._omega2)
+        mp, cp, kp = s.chain_mass, s.chain_damping, s.chain_stiffness
+        inv_sp = np.linalg.inv(a0 * mp + damping_factor * cp + weight * kp) if len(mp) else np.zeros((0, 0))
+        # Newmark predictor and right-hand side of the pantographs folded into three matrices
+        e = a0 * mp + weight * a1 * cp
+        c_u, c_v = it.dt**2 * (0.5 - it.beta), (1.0 - it.gamma) * it.dt
+        tq = inv_sp @ (e + it.alpha * kp)
+        tv = inv_sp @ (it.dt * e - (weight - it.alpha) * cp)
+        ta = inv_sp @ (c_u * e - weight * c_v * cp)
+        modes = _kernel.Modes(self._phi, inv_s, self._omega2, self._cmod, self._band)
+        return coef, modes, _kernel.Chain(inv_sp, tq, tv, ta)
+
+    @property
+    def support_max(self) -> np.ndarray:
+        out = np.where(self.system.catenary.support_dofs >= 0, -np.inf, 0.0)
+        out[self._free_supports] = self._state.support_max
+        return out
+
+    def static_rise(self, dofs, weights, forces) -> np.ndarray:
+        """The modal model's static rise at points (S, N, 4) under forces (S, N), m."""
+        shapes = np.einsum("snl,snlj->snj", weights, self._phi[dofs])
+        modal = np.einsum("snj,j,skj,sk->sn", shapes, 1.0 / self._omega2, shapes, forces)
+        return modal + np.einsum("snk,sk->sn", residual_between(self._band, dofs, weights, dofs, weights), forces)
+
+    def start(self, chunk: Chunk) -> ChunkOutputs:
+        """Step 0: the static equilibrium, a step with no inertia or damping and S = K."""
+        return self._run(chunk, self._operators(0.0, 0.0, 0.0, 1.0), timed=False)
+
+    def advance(self, chunk: Chunk) -> ChunkOutputs:
+        return self._run(chunk, self._dynamic, timed=True)
+
+    def _run(self, chunk: Chunk, operators, *, timed: bool) -> ChunkOutputs:
+        coef, modes, chain = operators
+        s = self.system
+        out = ChunkOutputs.allocate(chunk.size, s.rows.count, len(s.moving_forces), len(s.probe_x))
+        rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, chunk.row_dofs, chunk.row_weights, chunk.row_surface)
+        loads = _kernel.Loads(chunk.force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
+                              chunk.pantograph_load)
+        kernel_out = _kernel.Outputs(out.gap, out.collector, out.force_wire, out.probe)
+        started = time.perf_counter()
+        failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, self._fixed, self._state,
+                                   kernel_out, self._work)
+        if timed:
+            self.info["loop_time_s"] += time.perf_counter() - started
         if failed >= 0:
-            raise SimulationDiverged(float(system.time[failed]), float(system.train_x[failed]),
+            raise SimulationDiverged(float(chunk.time[failed]), float(chunk.train_x[failed]),
                                      "non-finite or runaway contact gap in the modal solver")
+        return out
 
-    # step 0: the static equilibrium, as a step with no inertia or damping and S = K
-    static = (integrator.dt, integrator.alpha, integrator.beta, integrator.gamma, 0.0, 0.0, 1.0, kc, every)
-    compile_started = time.perf_counter()
-    advance(0, 1, static, 1.0 / omega2, np.linalg.inv(kp))  # first call compiles (or loads the cache)
-    first_call_s = time.perf_counter() - compile_started
+    def get_state(self) -> _kernel.State:
+        return copy.deepcopy(self._state)
 
-    weight = integrator.stiffness_factor
-    a0, a1 = integrator.mass_factor, integrator.velocity_factor
-    coef = (integrator.dt, integrator.alpha, integrator.beta, integrator.gamma, a0, a1, weight, kc, every)
-    inv_s = 1.0 / (a0 + integrator.damping_factor * cmod + weight * omega2)
-    inv_sp = np.linalg.inv(a0 * mp + integrator.damping_factor * cp + weight * kp)
-    loop_started = time.perf_counter()
-    for first in range(1, system.n_steps, CHUNK):
-        advance(first, min(first + CHUNK, system.n_steps), coef, inv_s, inv_sp)
-        if progress is not None:
-            progress(min(first + CHUNK, system.n_steps))
-    history.support_uplift_max[free_supports] = support_max
-    history.info = {
-        "modes": int(m),
-        "mode_cutoff_hz": float(cutoff),
-        "highest_mode_hz": float(freqs[-1]),
-        "modal_setup_s": modes_s,
-        "first_call_s": first_call_s,
-        "loop_time_s": time.perf_counter() - loop_started,
-    }
-    return history
-
-
-def _self_flexibility(catenary, blocks, points) -> np.ndarray:
-    """Nᵀ G_e N at every step and point: the left-out modes' static deflection per newton."""
-    element = catenary.element_of(points.x)
-    w = points.weights
-    return np.einsum("spi,spij,spj->sp", w, blocks[element], w)
+    def set_state(self, state: _kernel.State) -> None:
+        for mine, theirs in zip(self._state, state):
+            mine[...] = theirs

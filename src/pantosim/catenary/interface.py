@@ -1,0 +1,37 @@
+"""Shared pieces of the catenary interface (see ``pantosim.catenary``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+POINT_DOFS = 4
+
+
+class OutsideStructure(ValueError):
+    """A position off the structure: the catenary does not extrapolate."""
+
+
+@dataclass(frozen=True, eq=False)
+class FixedRows:
+    """Unilateral elements that belong to the structure, fixed in space (droppers, stops).
+
+    Row i acts with force stiffness[i]·max(0, δ_i), δ_i = −Σ weights[i]·u[dofs[i]] − offset[i]:
+    it pushes the structure along +weights when the structure moves against it, and is slack
+    otherwise. Shapes (n, POINT_DOFS) for dofs and weights; (n,) for the others (N/m, m).
+    """
+
+    names: list[str]
+    dofs: np.ndarray
+    weights: np.ndarray
+    offset: np.ndarray
+    stiffness: np.ndarray
+
+    @classmethod
+    def none(cls) -> FixedRows:
+        return cls([], np.zeros((0, POINT_DOFS), dtype=np.int64), np.zeros((0, POINT_DOFS)), np.zeros(0), np.zeros(0))
+
+    @property
+    def count(self) -> int:
+        return len(self.names)

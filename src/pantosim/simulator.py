@@ -1,0 +1,157 @@
+"""The stepping simulator: prepare a case, advance it in steps of any size, change its inputs
+between advances, save and restore its state, and take the result of what has run.
+
+    sim = Simulator(case)
+    while not sim.done:
+        sim.set_base("leading", z, z_dot)   # e.g. from a vehicle model or a test rig
+        sim.advance(steps=100)
+    result = sim.result()
+
+The geometry and loads are computed per chunk of at most CHUNK_STEPS steps, so a long run's
+memory is that of the histories kept. Driving a case in chunks of any size, with or without
+a state round trip, gives the same numbers as one call, to rounding.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .case import Case
+from .integrators import from_case
+from .solvers import get_solver
+from .solvers.history import History
+from .system import build_system, working_heights
+from .train import BaseMotion, Still, Trajectory, steps_until
+
+CHUNK_STEPS = 4096  # steps per geometry chunk and kernel call
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatorState:
+    """A full copy of a simulator's dynamic state (FMI's get/setFMUstate)."""
+
+    step: int
+    solver_state: object
+    trajectory: Trajectory
+    bases: tuple
+    n_steps: int
+
+
+class Simulator:
+    """A case prepared for time stepping. Nothing runs until ``advance``.
+
+    ``solver`` overrides ``case.run.solver``; ``progress(done, total)`` is called as steps
+    complete. Step 0 is the static equilibrium at the start position; ``time`` is that of the
+    last completed step (s), ``step`` its index.
+    """
+
+    def __init__(self, case: Case, *, solver: str | None = None,
+                 progress: Callable[[int, int], None] | None = None):
+        started = time.perf_counter()
+        self.case = case
+        self.solver_name = solver or case.run.solver
+        self.system = build_system(case)
+        self._trajectory = self.system.planned_trajectory()
+        self._bases: list[BaseMotion] = self.system.base_motions()
+        self.n_steps = self.system.planned_steps(self._trajectory)
+        self._stepper = get_solver(self.solver_name).Stepper(self.system, from_case(case.run))
+        heights, uplifts = working_heights(self.system, self._trajectory, self.n_steps, self._stepper.static_rise)
+        self.system.set_working_heights(heights, uplifts)
+        self._progress = progress
+        self._history = History()
+        first = self._chunk(0, 1)
+        self._history.append(0, first.train_x, first.speed, self._stepper.start(first))
+        self._step = 0
+        self._wall = time.perf_counter() - started
+
+    # ------------------------------------------------------------------ where it stands
+    @property
+    def step(self) -> int:
+        """Index of the last completed step (0: the static start)."""
+        return self._step
+
+    @property
+    def time(self) -> float:
+        """Time of the last completed step, s."""
+        return self._step * self.system.dt
+
+    @property
+    def done(self) -> bool:
+        """Whether the leading pantograph has reached run.end."""
+        return self._step >= self.n_steps - 1
+
+    @property
+    def position(self) -> float:
+        """The leading pantograph's x at the last completed step, m."""
+        return float(self._trajectory.position(self.time))
+
+    # ------------------------------------------------------------------ inputs
+    def set_speed(self, speed: float) -> None:
+        """Run on at a constant ``speed`` (m/s) from the current step (overrides any profile)."""
+        if not np.isfinite(speed) or speed <= 0:
+            raise ValueError(f"speed must be positive and finite, got {speed!r} m/s")
+        self._trajectory = Trajectory.constant(self.position, float(speed), start_time=self.time)
+        self.n_steps = max(self._step + 1, steps_until(self._trajectory, self.case.travel[1], self.system.dt))
+
+    def set_base(self, pantograph: str, displacement: float, velocity: float = 0.0) -> None:
+        """Drive pantograph ``pantograph``'s car body at ``displacement`` (m, from its rest) and
+        ``velocity`` (m/s) from the current step on, z_b = displacement + velocity·(t − now)."""
+        names = [p.name for p in self.system.lumped]
+        if pantograph not in names:
+            raise KeyError(f"no lumped pantograph {pantograph!r}; there are {', '.join(names) or 'none'}")
+        self._bases[names.index(pantograph)] = Still(float(displacement), float(velocity), since=self.time)
+
+    # ------------------------------------------------------------------ running
+    def advance(self, steps: int | None = None, *, until: float | None = None) -> int:
+        """Run ``steps`` more steps, or until time ``until`` (s), or (neither) to the end; never
+        past the end. Returns the number of steps run."""
+        if steps is not None and until is not None:
+            raise ValueError("give steps or until, not both")
+        target = self.n_steps - 1
+        if steps is not None:
+            target = min(target, self._step + int(steps))
+        elif until is not None:
+            target = min(target, int(np.floor(until / self.system.dt * (1 + 1e-12))))
+        started, begin = time.perf_counter(), self._step
+        while self._step < target:
+            first = self._step + 1
+            last = min(target + 1, first + CHUNK_STEPS)
+            chunk = self._chunk(first, last)
+            self._history.append(first, chunk.train_x, chunk.speed, self._stepper.advance(chunk))
+            self._step = last - 1
+            if self._progress is not None:
+                self._progress(self._step + 1, self.n_steps)
+        self._wall += time.perf_counter() - started
+        return self._step - begin
+
+    def _chunk(self, first: int, last: int):
+        return self.system.chunk(first, last, self._trajectory, self._bases)
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> SimulatorState:
+        """A copy of the full dynamic state, to restore with ``set_state``."""
+        return SimulatorState(self._step, self._stepper.get_state(), self._trajectory, tuple(self._bases),
+                              self.n_steps)
+
+    def set_state(self, state: SimulatorState) -> None:
+        """Go back (or forward) to a state from ``get_state``; the history after it is dropped."""
+        if state.step > self._history.steps - 1:
+            raise ValueError("this state lies past the history kept; restore states of this run only")
+        self._stepper.set_state(copy.deepcopy(state.solver_state))
+        self._trajectory, self._bases, self.n_steps = state.trajectory, list(state.bases), state.n_steps
+        self._step = state.step
+        self._history.truncate(state.step + 1)
+
+    # ------------------------------------------------------------------ results
+    def result(self):
+        """The Result of every step run so far."""
+        from .results import make_result
+
+        info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall}
+        return make_result(self.system, self._history, self._stepper.support_max, solver=self.solver_name,
+                           wall_time=self._wall, extra_run=info)
