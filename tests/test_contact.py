@@ -92,3 +92,19 @@ def test_modal_working_height_is_the_modal_static_solution():
     direct = Simulator(case, solver="direct").system.working_height
     modal = Simulator(case, solver="modal").system.working_height
     assert np.abs(direct - modal).max() < 2.5e-8
+
+
+@pytest.mark.parametrize("n", [12, 30])
+def test_active_set_settles_for_tens_of_rows(n):
+    # too many rows to enumerate: the set found must be consistent (unique for a P-matrix)
+    rng = np.random.default_rng(n)
+    b = rng.normal(size=(n, n))
+    h = b @ b.T * 1e-5
+    d0 = rng.normal(scale=1e-3, size=n)
+    kappa = rng.uniform(2e4, 2e5, size=n)  # rows of different stiffness
+    active = rng.random(n) < 0.5
+    c, gap = np.zeros(n), np.zeros(n)
+    assert resolve_active_set(h, d0, kappa, active, c, gap, np.zeros((n, n + 1))) > 0
+    assert np.array_equal(active, gap > 0)
+    assert np.allclose(gap, d0 + h @ c, rtol=1e-9, atol=1e-15)
+    assert np.allclose(c[active], -kappa[active] * gap[active]) and not c[~active].any()

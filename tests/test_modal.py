@@ -14,7 +14,9 @@ from conftest import BAR, make_case
 from pantosim import simulate
 
 STATS = ("mean", "std", "max")
-TOLERANCE = {"mean": 0.001, "std": 0.005, "max": 0.01}  # the speed issue's agreement targets
+# achieved (engine issue): mean 0.002 %, σ 0.04 %, max 0.03 % at worst, close spacing included;
+# the issues' targets were 0.1 %, 0.5 % and 1 %
+TOLERANCE = {"mean": 1e-4, "std": 1e-3, "max": 1e-3}
 
 
 def line(span=8.0, n_spans=8, **extra):
@@ -49,6 +51,35 @@ def test_modal_agrees_with_direct(speed_kmh, span, integrator):
             assert error < TOLERANCE[key], (key, errors)
     assert modal["support_uplift_max"] == pytest.approx(direct["support_uplift_max"], rel=0.02)
     assert modal["run"]["modes"] < case.catenary.n_spans * 12  # a real truncation
+
+
+@pytest.mark.parametrize("offsets", [[0.0, -1.0], [0.0, -2.0], [0.0, -3.0], [0.0, -2.0, -15.0],
+                                     [0.0, -1.0, -9.0, -12.0]], ids=lambda o: "/".join(f"{x:g}" for x in o))
+def test_modal_agrees_with_direct_at_close_spacing_and_with_many_pantographs(offsets):
+    # the residual flexibility couples every pair of rows: close pantographs are as accurate as far ones
+    uplift = {"static": 90.0, "aero": 0.00097}
+    pantos = [{"name": f"p{i}", "preset": "DSA380", "offset": o, "uplift": uplift} for i, o in enumerate(offsets)]
+    case = make_case(line(support_height_deviations=[0.0, 1e-3] * 4 + [0.0]), pantos,
+                     {"speed_kmh": 200.0, "dt": 2e-4, "skip_spans": 2})
+    errors, _, _ = relative_errors(case)
+    for per_panto in errors:
+        for key, error in per_panto.items():
+            assert error < TOLERANCE[key], (key, errors)
+
+
+def test_two_strip_head_agrees_and_shares_its_force():
+    uplift = {"static": 100.0}
+    pantos = [{"name": "leading", "preset": "DSA380", "strips": [-0.2, 0.2], "uplift": uplift}]
+    case = make_case(line(), pantos, {"speed_kmh": 160.0, "dt": 2e-4, "skip_spans": 2})
+    errors, _, _ = relative_errors(case)
+    for key, error in errors[0].items():
+        assert error < TOLERANCE[key], (key, errors)
+    ds = simulate(case).dataset
+    assert list(ds.row.values) == ["leading/strip1", "leading/strip2"]
+    total = ds.row_force.sum("row").values
+    assert np.allclose(ds.contact_force.sel(pantograph="leading").values, total, rtol=1e-12)
+    share = ds.row_force.mean("time").values / total.mean()
+    assert (share > 0.2).all() and abs(share[0] - share[1]) > 1e-3  # both strips carry, unequally (wear)
 
 
 def test_moving_force_and_probe_history_agree():

@@ -252,8 +252,10 @@ class Case(_Strict):
 
     @property
     def train_extent(self) -> tuple[float, float]:
-        offsets = [p.offset for p in self.pantographs]
-        return min(offsets), max(offsets)
+        """The rearmost and foremost contact points relative to the leading point, m."""
+        behind = [p.offset + (min(p.strips) if p.model == "lumped" else 0.0) for p in self.pantographs]
+        ahead = [p.offset + (max(p.strips) if p.model == "lumped" else 0.0) for p in self.pantographs]
+        return min(behind), max(ahead)
 
     @property
     def travel(self) -> tuple[float, float]:

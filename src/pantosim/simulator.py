@@ -45,7 +45,8 @@ class SimulatorState:
 class Simulator:
     """A case prepared for time stepping. Nothing runs until ``advance``.
 
-    ``solver`` overrides ``case.run.solver``; ``progress(done, total)`` is called as steps
+    Inputs set before the first advance (``set_speed``, ``set_base``) also set the static
+    start. ``solver`` overrides ``case.run.solver``; ``progress(done, total)`` is called as steps
     complete. Step 0 is the static equilibrium at the start position; ``time`` is that of the
     last completed step (s), ``step`` its index.
     """
@@ -63,11 +64,15 @@ class Simulator:
         heights, uplifts = working_heights(self.system, self._trajectory, self.n_steps, self._stepper.static_rise)
         self.system.set_working_heights(heights, uplifts)
         self._progress = progress
+        self._start()
+        self._wall = time.perf_counter() - started
+
+    def _start(self) -> None:
+        """Step 0: the static equilibrium under the inputs as they stand."""
         self._history = History()
         first = self._chunk(0, 1)
         self._history.append(0, first.train_x, first.speed, self._stepper.start(first))
         self._step = 0
-        self._wall = time.perf_counter() - started
 
     # ------------------------------------------------------------------ where it stands
     @property
@@ -97,6 +102,8 @@ class Simulator:
             raise ValueError(f"speed must be positive and finite, got {speed!r} m/s")
         self._trajectory = Trajectory.constant(self.position, float(speed), start_time=self.time)
         self.n_steps = max(self._step + 1, steps_until(self._trajectory, self.case.travel[1], self.system.dt))
+        if self._step == 0:
+            self._start()
 
     def set_base(self, pantograph: str, displacement: float, velocity: float = 0.0) -> None:
         """Drive pantograph ``pantograph``'s car body at ``displacement`` (m, from its rest) and
@@ -105,6 +112,8 @@ class Simulator:
         if pantograph not in names:
             raise KeyError(f"no lumped pantograph {pantograph!r}; there are {', '.join(names) or 'none'}")
         self._bases[names.index(pantograph)] = Still(float(displacement), float(velocity), since=self.time)
+        if self._step == 0:
+            self._start()
 
     # ------------------------------------------------------------------ running
     def advance(self, steps: int | None = None, *, until: float | None = None) -> int:

@@ -91,10 +91,9 @@ class Stepper:
 
     def _record(self, chunk: Chunk, i: int, out: ChunkOutputs, u: np.ndarray, gap: np.ndarray) -> None:
         s, state = self.system, self._state
-        collector = s.rows.collector
-        heads = np.where(collector >= 0, u[self.n_cat + np.maximum(collector, 0)], 0.0)
+        held = s.rows.collector >= 0
         out.gap[i] = gap
-        out.collector[i] = heads
+        out.collector[i, held] = u[self.n_cat + s.rows.collector[held]]
         if chunk.force_values.shape[1]:
             out.force_wire[i] = (chunk.force_weights[i] * u[chunk.force_dofs[i]]).sum(-1) + chunk.force_surface[i]
         if len(s.probe_x):

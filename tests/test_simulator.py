@@ -1,0 +1,209 @@
+"""The stepping simulator: chunked and restored runs, trains that change speed, car-body motion,
+fixed unilateral rows, and the catenary interface's strict geometry."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.integrate
+from conftest import BAR, make_case, single_span
+
+import pantosim.system as system_module
+from pantosim import Simulator, simulate
+from pantosim.catenary import FixedRows, OutsideStructure, build_catenary
+from pantosim.catenary.rigid import _locate
+from pantosim.linalg import BandedCholesky
+
+UPLIFT = {"static": 90.0, "aero": 0.00097}
+
+
+def line(n_spans=6, **extra):
+    return {"type": "rigid", "span": 8.0, "n_spans": n_spans, **BAR, "element_length": 0.4, "gravity": True,
+            "rayleigh": [0.0125, 1e-4], "suspension": {"mass": 25.68, "stiffness": 3.78e7},
+            "wear": {"amplitude": 5e-4, "wavelength": 0.6}, "support_height_deviations": [0, 1e-3, 0, -1e-3, 0, 0, 0],
+            **extra}
+
+
+def two_pantographs(**leading):
+    return [{"name": "leading", "preset": "DSA380", "uplift": UPLIFT, **leading},
+            {"name": "trailing", "preset": "TSG18F", "offset": -11.0, "uplift": UPLIFT}]
+
+
+def histories(result):
+    ds = result.dataset
+    return {name: ds[name].values for name in ("contact_force", "head_displacement", "wire_height",
+                                               "probe_displacement", "support_uplift_max", "position")}
+
+
+def assert_same(a, b, rel=1e-9):
+    for name in a:
+        assert a[name].shape == b[name].shape, name
+        if a[name].size == 0:
+            continue
+        scale = max(np.abs(a[name]).max(), 1e-30)
+        assert np.abs(a[name] - b[name]).max() <= rel * scale, name
+
+
+@pytest.mark.parametrize("solver,integrator", [("modal", "newmark"), ("modal", "hht"), ("direct", "hht")])
+def test_chunked_and_restored_runs_equal_one_call(solver, integrator):
+    case = make_case(line(n_spans=6 if solver == "modal" else 4,
+                          support_height_deviations=None), two_pantographs(),
+                     {"speed_kmh": 160.0, "dt": 2e-4 if solver == "modal" else 5e-4, "skip_spans": 1,
+                      "integrator": integrator, "probes": [12.0]})
+    one = histories(simulate(case, solver=solver))
+
+    chunked = Simulator(case, solver=solver)
+    for size in (1, 2, 777, 5):
+        chunked.advance(steps=size)
+    chunked.advance(until=chunked.time + 0.05)
+    chunked.advance()
+    assert chunked.done
+    assert_same(one, histories(chunked.result()))
+
+    restored = Simulator(case, solver=solver)
+    restored.advance(steps=301)
+    saved = restored.get_state()
+    restored.advance(steps=450)
+    restored.set_state(saved)  # roll back and run the same steps again
+    assert restored.step == 301
+    restored.advance(steps=123)
+    again = restored.get_state()
+    restored.advance()
+    restored.set_state(again)
+    restored.advance()
+    assert_same(one, histories(restored.result()))
+
+
+def test_constant_speed_profile_equals_constant_speed():
+    constant = make_case(line(), two_pantographs(), {"speed_kmh": 120.0, "dt": 2e-4, "skip_spans": 1})
+    profile = make_case(line(), two_pantographs(), {"speed_profile": [[0.0, 120.0], [48.0, 120.0]], "dt": 2e-4,
+                                                    "skip_spans": 1})
+    assert_same(histories(simulate(constant)), histories(simulate(profile)), rel=1e-12)
+
+
+def test_accelerating_run_is_where_the_profile_integral_says():
+    profile = [[0.0, 60.0], [20.0, 100.0], [30.0, 100.0], [40.0, 160.0]]
+    case = make_case(line(), two_pantographs(), {"speed_profile": profile, "dt": 2e-4, "skip_spans": 1})
+    ds = simulate(case).dataset
+    x = ds.position.sel(pantograph="leading").values
+    start = x[0]
+    xs, vs = np.array(profile).T
+
+    def speed(position):  # m/s, linear in x between the profile's points
+        return np.interp(position, xs, vs) / 3.6
+
+    for n in np.linspace(0, len(x) - 1, 12).astype(int):
+        # the time to reach x[n] along the profile, by quadrature, is the step's time
+        t, _ = scipy.integrate.quad(lambda s: 1.0 / speed(s), start, x[n], points=xs, limit=200, epsabs=1e-13)
+        assert t == pytest.approx(ds.time.values[n], rel=1e-9, abs=1e-12)
+        assert ds.speed.values[n] == pytest.approx(speed(x[n]), rel=1e-9)
+    assert ds.speed.values[-1] > 1.5 * ds.speed.values[0]
+    assert x[-1] == pytest.approx(case.travel[1], abs=speed(x[-1]) * case.run.dt)
+
+
+def test_static_base_offset_shifts_the_mean_force_as_the_springs_in_series_say():
+    # one TSG18F (stiff car-body spring 40.7 kN/m) in slow running: raising its car body by b raises
+    # the contact force by b·k_s(x), k_s the series stiffness of the chain, the contact and the bar
+    offset = 1e-3
+    level = line(support_height_deviations=None, wear=None)
+    base = {"name": "leading", "preset": "TSG18F", "uplift": {"static": 100.0}}
+    run = {"speed_kmh": 5.0, "dt": 2e-3, "skip_spans": 1}
+    still = simulate(make_case(level, [base], run)).summary["pantographs"][0]["mean"]
+    raised = make_case(level, [{**base, "base_motion": {"table": [[0.0, offset], [1.0, offset]]}}], run)
+    shifted = simulate(raised).summary["pantographs"][0]["mean"]
+
+    catenary = build_catenary(raised.catenary)
+    x0, x1 = raised.window
+    x = np.linspace(x0, x1, 2001)
+    dofs, weights = catenary.locate(x)
+    loads = np.zeros((catenary.n_dofs, len(x)))
+    np.add.at(loads, (dofs, np.arange(len(x))[:, None]), weights)
+    compliance = (weights * BandedCholesky(catenary.stiffness).solve(loads)[dofs, np.arange(len(x))[:, None]]).sum(-1)
+    chain = raised.pantographs[0].stiffnesses
+    series = 1.0 / (sum(1.0 / k for k in chain) + 1.0 / raised.contact.stiffness + compliance)
+    expected = offset * np.trapezoid(series, x) / (x1 - x0)
+    assert expected > 1.0  # N: a real shift
+    assert shifted - still == pytest.approx(expected, rel=0.01)
+
+
+def test_driven_inputs_between_advances():
+    case = make_case(line(), two_pantographs(), {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1})
+    sim = Simulator(case)
+    sim.advance(steps=1000)
+    t_switch, x_switch = sim.time, sim.position
+    sim.set_speed(150.0 / 3.6)
+    sim.advance()
+    ds = sim.result().dataset
+    after = ds.time.values > t_switch
+    expected = x_switch + 150.0 / 3.6 * (ds.time.values[after] - t_switch)
+    assert np.allclose(ds.position.sel(pantograph="leading").values[after], expected, rtol=0, atol=1e-9)
+    assert sim.done and ds.position.sel(pantograph="leading").values[-1] <= case.travel[1] + 1e-9
+
+    # a car body held up by set_base before the first step is the same input as a constant table
+    driven = Simulator(case)
+    driven.set_base("trailing", 2e-3)
+    driven.advance()
+    tabled = make_case(line(), [two_pantographs()[0], {**two_pantographs()[1],
+                                                       "base_motion": {"table": [[0.0, 2e-3], [9.0, 2e-3]]}}],
+                       {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1})
+    reference = histories(simulate(tabled))
+    got = histories(driven.result())
+    assert_same(reference, got)
+    with pytest.raises(KeyError):
+        driven.set_base("nobody", 0.0)
+
+
+def test_harmonic_base_motion_excites_the_contact_force():
+    run = {"speed_kmh": 20.0, "dt": 5e-4, "skip_spans": 1}
+    level = line(support_height_deviations=None, wear=None)
+    quiet = simulate(make_case(level, [{"name": "leading", "preset": "TSG18F", "uplift": {"static": 100.0}}], run))
+    shaken = simulate(make_case(level, [{"name": "leading", "preset": "TSG18F", "uplift": {"static": 100.0},
+                                         "base_motion": {"amplitude": 1e-3, "frequency_hz": 3.0}}], run))
+    force = shaken.dataset.contact_force.values[0] - quiet.dataset.contact_force.values[0]
+    spectrum = np.abs(np.fft.rfft(force))
+    freqs = np.fft.rfftfreq(len(force), run["dt"])
+    assert freqs[np.argmax(spectrum[1:]) + 1] == pytest.approx(3.0, abs=2 * freqs[1])
+
+
+def with_fixed_rows(monkeypatch, rows):
+    build = system_module.build_catenary
+    monkeypatch.setattr(system_module, "build_catenary", lambda params: dataclasses.replace(build(params),
+                                                                                            fixed_rows=rows))
+
+
+@pytest.mark.parametrize("solver", ["direct", "modal"])
+def test_fixed_unilateral_row_is_a_stop_that_only_pushes(monkeypatch, solver):
+    # a stop above the middle of a simply supported span, touching the bar at rest: a force moving
+    # slowly along it lifts the bar into the stop, which then carries k_s·w with w = F·c/(1 + k_s·c)
+    span = single_span()
+    catenary = build_catenary(make_case(span, [{"name": "f", "model": "force", "uplift": {"static": 1.0}}],
+                                        {"speed_kmh": 1.0, "skip_spans": 0}).catenary)
+    dofs, weights = catenary.locate(np.array([4.0]))
+    stop = 2e5
+    with_fixed_rows(monkeypatch, FixedRows(["stop"], dofs, -weights, np.zeros(1), np.array([stop])))
+    load = 2000.0
+    case = make_case(span, [{"name": "load", "model": "force", "uplift": {"static": load}}],
+                     {"speed_kmh": 1.0, "dt": 2e-3, "skip_spans": 0, "mode_cutoff_hz": 400.0})
+    ds = simulate(case, solver=solver).dataset
+    compliance = 8.0**3 / (48 * BAR["bending_stiffness"])  # mid-span of a simply supported span, m/N
+    at_middle = np.argmin(np.abs(ds.position.values[0] - 4.0))
+    expected = load * compliance / (1 + stop * compliance)
+    assert ds.wire_height.values[0, at_middle] == pytest.approx(expected, rel=2e-3)
+    stop_force = ds.row_force.sel(row="stop").values
+    assert stop_force[at_middle] == pytest.approx(stop * expected, rel=2e-3)
+    assert stop_force.min() >= 0.0
+
+
+def test_catenary_locate_is_exact_on_a_non_uniform_mesh_and_refuses_points_off_it():
+    nodes = np.array([0.0, 0.3, 1.0, 1.2, 2.5])
+    x = np.linspace(0.0, 2.5, 41)
+    element, weights = _locate(x, nodes)
+    # Hermite cubics interpolate a cubic exactly from nodal values and slopes
+    f, df = (lambda s: s**3 - 2 * s), (lambda s: 3 * s**2 - 2)
+    nodal = np.column_stack([f(nodes[element]), df(nodes[element]), f(nodes[element + 1]), df(nodes[element + 1])])
+    assert np.allclose((weights * nodal).sum(-1), f(x), atol=1e-12)
+    catenary = build_catenary(make_case(line(), two_pantographs(), {"speed_kmh": 100.0}).catenary)
+    for bad in (-0.5, 48.1, np.nan):
+        with pytest.raises(OutsideStructure):
+            catenary.locate(np.array([1.0, bad]))
+    assert catenary.extent == (0.0, 48.0)
