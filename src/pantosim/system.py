@@ -119,8 +119,7 @@ class System:
         speed = trajectory.speed(time)
         rows, n = self.rows, len(time)
         x = train_x[:, None] + rows.offset[None, :rows.moving]
-        dofs, weights = self.catenary.locate(x)
-        surface = self.catenary.surface_height(x)
+        dofs, weights, surface = self.catenary.geometry(x)
         if rows.count > rows.moving:  # fixed rows: the same every step
             fixed = self.catenary.fixed_rows
             dofs = np.concatenate([dofs, np.broadcast_to(fixed.dofs, (n, *fixed.dofs.shape))], axis=1)
@@ -128,12 +127,12 @@ class System:
             surface = np.concatenate([surface, np.broadcast_to(fixed.offset, (n, fixed.count))], axis=1)
         offsets = np.array([p.offset for p in self.moving_forces], dtype=float)
         fx = train_x[:, None] + offsets[None, :]
-        fdofs, fweights = self.catenary.locate(fx)
+        fdofs, fweights, fsurface = self.catenary.geometry(fx)
         speed_kmh = 3.6 * speed[:, None]
         values = np.column_stack([p.uplift.force(speed_kmh[:, 0]) for p in self.moving_forces]) \
             if self.moving_forces else np.zeros((n, 0))
         return Chunk(first, time, train_x, speed, np.ascontiguousarray(dofs), np.ascontiguousarray(weights),
-                     np.ascontiguousarray(surface), fdofs, fweights, values, self.catenary.surface_height(fx),
+                     np.ascontiguousarray(surface), fdofs, fweights, values, fsurface,
                      self._pantograph_load(time, speed_kmh[:, 0], bases))
 
     def _pantograph_load(self, time, speed_kmh, bases) -> np.ndarray:
@@ -217,7 +216,9 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     ``static_rise(dofs, weights, forces)`` is the solver's static response, (S, N, 4) ×
     (S, N) -> (S, N), so that its own model of the catenary sets the height. The surface is
     averaged over every step (wear varies on a short wavelength); the smooth static rise is
-    sampled, COMPLIANCE_SAMPLES per pantograph. The mean uplift (N) is the time mean of F0(v).
+    sampled, COMPLIANCE_SAMPLES per pantograph, and so is the smooth static height; the
+    irregularities (wear, on a short wavelength) are averaged over every step. The mean uplift
+    (N) is the time mean of F0(v).
     """
     n_p = len(system.lumped)
     if n_p == 0:
@@ -227,6 +228,8 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     offsets = np.array([p.offset for p in system.lumped])
     share = rows.stiffness[:rows.moving] / np.bincount(rows.pantograph[:rows.moving],
                                                        rows.stiffness[:rows.moving])[rows.pantograph[:rows.moving]]
+    owner = rows.pantograph[:rows.moving]
+    membership = (owner[:, None] == np.arange(n_p)[None, :]) * share[:, None]  # (R, P): Σ over a head's rows
     surface_sum, count, uplift_sum = np.zeros(n_p), np.zeros(n_p), np.zeros(n_p)
     first_in, last_in = np.full(n_p, n_steps), np.full(n_p, -1)
     for first in range(0, n_steps, 65536):  # every step, in blocks of bounded memory
@@ -234,9 +237,8 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
         t = steps * system.dt
         x = trajectory.position(t)
         inside = (x[:, None] + offsets >= x0) & (x[:, None] + offsets <= x1)
-        surface = system.catenary.surface_height(x[:, None] + rows.offset[None, :rows.moving])
-        weighted = np.zeros((len(steps), n_p))
-        np.add.at(weighted.T, rows.pantograph[:rows.moving], (surface * share).T)
+        surface = system.catenary.irregularity(x[:, None] + rows.offset[None, :rows.moving])
+        weighted = surface @ membership
         uplift = np.column_stack([p.uplift.force(3.6 * trajectory.speed(t)) for p in system.lumped])
         surface_sum += np.where(inside, weighted, 0.0).sum(0)
         uplift_sum += np.where(inside, uplift, 0.0).sum(0)
@@ -255,13 +257,13 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     points = np.concatenate([x[:, None] + rows.offset[None, :rows.moving],
                              x[:, None] + np.array([p.offset for p in system.moving_forces]).reshape(1, -1)], axis=1)
     dofs, weights = system.catenary.locate(points)
+    static = system.catenary.static_height(points[:, :rows.moving])
     f0 = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])
     forces = np.concatenate([f0[:, rows.pantograph[:rows.moving]] * share,
                              np.column_stack([p.uplift.force(speed_kmh) for p in system.moving_forces])
                              if system.moving_forces else np.zeros((len(t), 0))], axis=1)
-    rise = static_rise(dofs, weights, forces)[:, :rows.moving]
-    weighted_rise = np.zeros((len(samples), n_p))
-    np.add.at(weighted_rise.T, rows.pantograph[:rows.moving], (rise * share).T)
+    rise = static_rise(dofs, weights, forces)[:, :rows.moving] + static
+    weighted_rise = rise @ membership
     mean_rise = np.empty(n_p)
     for p in range(n_p):
         keep = (samples >= first_in[p]) & (samples <= last_in[p])

@@ -47,10 +47,16 @@ class Catenary(Protocol):
         force. Raises OutsideStructure for x off the structure (no clipping)."""
 
     def static_height(self, x: np.ndarray) -> np.ndarray:
-        """Height of the contact surface at rest under self-weight, m."""
+        """Height of the contact surface at rest under self-weight, m (smooth along x)."""
+
+    def irregularity(self, x: np.ndarray) -> np.ndarray:
+        """What the surface adds to the static height (wear), m (may vary on a short scale)."""
 
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Static height plus irregularities (wear) of the contact surface, m."""
+
+    def geometry(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``locate(x)`` and ``surface_height(x)`` in one pass: dofs, weights, height."""
 
     def describe(self) -> dict:
         """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""
@@ -59,6 +65,16 @@ class Catenary(Protocol):
 BUILDERS = {"rigid": rigid.build}
 
 
+_BUILT: dict[str, Catenary] = {}  # recent models by their section's content (treat as read-only)
+MEMORY_SIZE = 4
+
+
 def build_catenary(params) -> Catenary:
-    """Build the model of the case's ``[catenary]`` section."""
-    return BUILDERS[params.type](params)
+    """The model of the case's ``[catenary]`` section: built, or the same model again if the
+    section is unchanged (a sweep over speed or pantographs reuses its line)."""
+    key = params.model_dump_json()
+    model = _BUILT.pop(key, None) or BUILDERS[params.type](params)
+    while len(_BUILT) >= MEMORY_SIZE:
+        _BUILT.pop(next(iter(_BUILT)))
+    _BUILT[key] = model
+    return model

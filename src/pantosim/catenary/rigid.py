@@ -20,6 +20,7 @@ from scipy.sparse.linalg import spsolve
 
 from ..irregularity import wear_profile
 from . import beam
+from ._mesh import hermite_locate
 from .interface import FixedRows, OutsideStructure
 
 
@@ -74,13 +75,24 @@ class RigidCatenaryModel:
         full, weights = self._locate_full(x)
         return (weights * self.static_profile[full]).sum(axis=-1)
 
+    def irregularity(self, x: np.ndarray) -> np.ndarray:
+        """Wear of the contact surface (raising it), m."""
+        wear = self.params.wear
+        return np.zeros(np.shape(x)) if wear is None else wear_profile(x, wear.amplitude, wear.wavelength)
+
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Height of the contact surface at rest: static profile plus irregularities, m."""
-        height = self.static_height(x)
+        return self.geometry(x)[2]
+
+    def geometry(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``locate(x)`` and ``surface_height(x)`` at once, locating each point once."""
+        full, raw = self._locate_full(x)
+        dofs = self.dynamic_index[full]
+        height = (raw * self.static_profile[full]).sum(axis=-1)
         wear = self.params.wear
         if wear is not None:
             height = height + wear_profile(x, wear.amplitude, wear.wavelength)
-        return height
+        return np.maximum(dofs, 0), np.where(dofs >= 0, raw, 0.0), height
 
     def _locate_full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         element, weights = _locate(x, self.nodes)
@@ -166,14 +178,12 @@ def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Positions off the bar raise OutsideStructure; the last node belongs to the last element."""
     x = np.asarray(x, dtype=float)
-    tol = 1e-9 * (nodes[-1] - nodes[0])
-    outside = ~((x >= nodes[0] - tol) & (x <= nodes[-1] + tol))  # NaN is outside too
-    if outside.any():
-        bad = x[outside].flat[0]
-        raise OutsideStructure(f"x = {bad:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
-    element = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, len(nodes) - 2)
-    h = nodes[element + 1] - nodes[element]
-    return element, beam.shape_functions(np.clip((x - nodes[element]) / h, 0.0, 1.0), h)
+    flat = np.ascontiguousarray(x.ravel())
+    element, weights = np.empty(flat.shape, dtype=np.int64), np.empty((flat.size, 4))
+    bad = hermite_locate(nodes, flat, element, weights)
+    if bad >= 0:
+        raise OutsideStructure(f"x = {flat[bad]:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
+    return element.reshape(x.shape), weights.reshape((*x.shape, 4))
 
 
 def support_heights(params: RigidCatenary) -> np.ndarray:

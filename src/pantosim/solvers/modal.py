@@ -46,17 +46,12 @@ class Stepper:
         phi = np.ascontiguousarray(phi)
         supports = catenary.support_dofs
         self._free_supports = np.flatnonzero(supports >= 0)
-        unit = np.zeros((len(self._free_supports), catenary.n_dofs))
-        unit[np.arange(len(self._free_supports)), supports[self._free_supports]] = 1.0
-        band, support_res = cached(
-            ("residual band", fingerprint(catenary.stiffness, catenary.mass, supports), cutoff),
-            lambda: (residual_band(catenary, freqs, phi), residual_columns(catenary, freqs, phi, unit)))
-        probe_loads = np.zeros((len(system.probe_x), catenary.n_dofs))
-        for r in range(len(system.probe_x)):
-            np.add.at(probe_loads[r], system.probe_dofs[r], system.probe_weights[r])
-        probe_res = residual_columns(catenary, freqs, phi, probe_loads)
+        key = fingerprint(catenary.stiffness, catenary.mass, catenary.damping, supports)
+        band, support_res, cmod = cached(("modal model", key, cutoff),
+                                         lambda: _modal_model(catenary, freqs, phi, self._free_supports))
+        probe_res, = cached(("probe residual", key, cutoff, tuple(system.probe_x)),
+                            lambda: (_probe_residual(system, freqs, phi),))
         omega2 = (2 * np.pi * freqs) ** 2
-        cmod = np.einsum("ij,ij->j", phi, catenary.damping @ phi)
         self._phi, self._omega2, self._cmod, self._band = phi, omega2, cmod, band
         probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, len(freqs))
         self._fixed = _kernel.Fixed(probe_rows, np.ascontiguousarray(probe_res.T),
@@ -100,7 +95,8 @@ class Stepper:
     def static_rise(self, dofs, weights, forces) -> np.ndarray:
         """The modal model's static rise at points (S, N, 4) under forces (S, N), m."""
         shapes = np.einsum("snl,snlj->snj", weights, self._phi[dofs])
-        modal = np.einsum("snj,j,skj,sk->sn", shapes, 1.0 / self._omega2, shapes, forces)
+        modal_load = np.einsum("snj,sn->sj", shapes, forces) / self._omega2
+        modal = np.einsum("snj,sj->sn", shapes, modal_load)
         return modal + np.einsum("snk,sk->sn", residual_between(self._band, dofs, weights, dofs, weights), forces)
 
     def start(self, chunk: Chunk) -> ChunkOutputs:
@@ -134,3 +130,18 @@ class Stepper:
     def set_state(self, state: _kernel.State) -> None:
         for mine, theirs in zip(self._state, state):
             mine[...] = theirs
+
+
+def _modal_model(catenary, freqs, phi, free_supports):
+    """The residual band, the support residual columns and the modal damping of a catenary."""
+    unit = np.zeros((len(free_supports), catenary.n_dofs))
+    unit[np.arange(len(free_supports)), catenary.support_dofs[free_supports]] = 1.0
+    return (residual_band(catenary, freqs, phi), residual_columns(catenary, freqs, phi, unit),
+            np.einsum("ij,ij->j", phi, catenary.damping @ phi))
+
+
+def _probe_residual(system, freqs, phi):
+    loads = np.zeros((len(system.probe_x), system.catenary.n_dofs))
+    for r in range(len(system.probe_x)):
+        np.add.at(loads[r], system.probe_dofs[r], system.probe_weights[r])
+    return residual_columns(system.catenary, freqs, phi, loads)
