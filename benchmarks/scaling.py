@@ -27,23 +27,23 @@ import statistics
 from realtime import CASE, OVERRIDES
 
 import pantosim
-from pantosim.integrators import from_case
-from pantosim.solvers import get_solver
-from pantosim.system import build_system
 
 
 def loop_us_per_step(case, repeats: int) -> tuple[int, float]:
     """Modes kept and the median time-loop µs per step (the first run, which compiles or loads
     the kernel and computes the modes, is left out)."""
-    system = build_system(case)
-    runs = [get_solver("modal").run(system, from_case(case.run)) for _ in range(repeats + 1)]
-    loop = statistics.median(r.info["loop_time_s"] for r in runs[1:])
-    return runs[0].info["modes"], 1e6 * loop / system.n_steps
+    runs = []
+    for _ in range(repeats + 1):
+        sim = pantosim.Simulator(case, solver="modal")
+        sim.advance()
+        runs.append(sim.result().summary["run"])
+    loop = statistics.median(r["loop_time_s"] for r in runs[1:])
+    return runs[0]["modes"], 1e6 * loop / runs[0]["steps"]
 
 
 def variant(n_pantographs: int, overrides: list[str]):
     """The reference case with ``n_pantographs`` copies of its leading pantograph, 31 m apart."""
-    data = pantosim.load_case(CASE, OVERRIDES + overrides).model_dump(mode="json")
+    data = pantosim.load_case(CASE, OVERRIDES + overrides).to_toml_dict()
     lead = data["pantographs"][0]
     data["pantographs"] = [dict(lead, name=f"p{i + 1}", offset=-31.0 * i) for i in range(n_pantographs)]
     return pantosim.case_from_dict(data)

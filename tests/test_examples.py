@@ -37,6 +37,7 @@ def test_paper_example_is_the_papers_setting():
     assert [len(p.masses) for p in case.pantographs] == [3, 3]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", STUDIES, ids=lambda p: p.name)
 def test_example_study_runs(path, tmp_path):
     study = load_study(path)

@@ -125,6 +125,7 @@ def _kernel_run(disable_jit: bool) -> dict:
     return json.loads(out.stdout)
 
 
+@pytest.mark.slow
 def test_compiled_kernel_matches_pure_python_path():
     compiled, python = _kernel_run(False), _kernel_run(True)
     force_c, force_p = np.array(compiled["force"]), np.array(python["force"])

@@ -36,6 +36,7 @@ def test_moving_force_matches_frybas_series(speed_ratio):
     assert np.abs(w - exact).max() < 0.01 * peak
 
 
+@pytest.mark.slow
 def test_undamped_moving_force_energy_equals_work_done():
     """Average acceleration conserves energy: E_N − E_0 = Σ ½(F_{n+1} + F_n)·(u_{n+1} − u_n)."""
     catenary = {"type": "rigid", "span": 8.0, "n_spans": 3, **BAR, "element_length": 0.2, "ends": "free",

@@ -106,6 +106,7 @@ def _base_dict():
     return tomllib.loads(BASE)
 
 
+@pytest.mark.slow
 def test_local_and_dask_local_cluster_give_identical_statistics(study_file, tmp_path):
     from distributed import LocalCluster
 
@@ -173,6 +174,7 @@ def _workers(pid: int) -> list[int]:
 SLOW_BASE = BASE.replace("dt = 1e-3", 'dt = 2e-4\nsolver = "direct"')
 
 
+@pytest.mark.slow
 def test_killed_worker_keeps_finished_cases_and_rerun_completes(tmp_path):
     (tmp_path / "base.toml").write_text(SLOW_BASE)
     speeds = [40, 50, 60, 70, 80, 90]
@@ -202,6 +204,7 @@ def test_killed_worker_keeps_finished_cases_and_rerun_completes(tmp_path):
     assert not list((out / "cases").glob(".*"))  # the dead worker's staging folder was swept away
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_finished_cases(tmp_path):
     (tmp_path / "base.toml").write_text(SLOW_BASE)
     study_path = tmp_path / "study.toml"

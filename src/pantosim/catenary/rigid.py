@@ -99,7 +99,7 @@ class RigidCatenaryModel:
         return 2 * element[..., None] + np.arange(4), weights
 
 
-def build(params: RigidCatenary) -> RigidCatenaryModel:
+def build(params) -> RigidCatenaryModel:
     """Assemble the rigid catenary of a case."""
     per_span = max(1, math.ceil(params.span / params.element_length - 1e-9))
     n_el = per_span * params.n_spans
@@ -163,7 +163,7 @@ def _diagonal(n: int, index: np.ndarray, value: float) -> sp.csr_matrix:
     return sp.coo_matrix((np.full(len(index), value), (index, index)), shape=(n, n)).tocsr()
 
 
-def _point_masses(params: RigidCatenary) -> tuple[np.ndarray, np.ndarray]:
+def _point_masses(params) -> tuple[np.ndarray, np.ndarray]:
     """Positions (m) and masses (kg) of every lumped mass on the bar."""
     positions, masses = [np.zeros(0)], [np.zeros(0)]
     for pm in params.point_masses:
@@ -186,7 +186,7 @@ def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return element.reshape(x.shape), weights.reshape((*x.shape, 4))
 
 
-def support_heights(params: RigidCatenary) -> np.ndarray:
+def support_heights(params) -> np.ndarray:
     """Installed height of every support, m: given deviations plus the seeded random tolerance."""
     heights = np.zeros(params.n_spans + 1)
     if params.support_height_deviations is not None:
@@ -196,7 +196,7 @@ def support_heights(params: RigidCatenary) -> np.ndarray:
     return heights
 
 
-def _end_constraints(params: RigidCatenary, n_full: int) -> np.ndarray:
+def _end_constraints(params, n_full: int) -> np.ndarray:
     fixed = []
     for node_w, condition in zip((0, n_full - 2), params.end_conditions):
         if condition in ("pinned", "clamped"):

@@ -77,6 +77,7 @@ class Loads(NamedTuple):
     values: np.ndarray  # (n, F) N
     surface: np.ndarray  # (n, F) m, contact-surface height at rest under each force
     pantograph: np.ndarray  # (n, d) N
+    pantograph_response: np.ndarray  # (n, d) m: weight·inv_sp·pantograph, the loads' share of qfree
 
 
 class Fixed(NamedTuple):
@@ -133,6 +134,8 @@ class Work(NamedTuple):
     batch: np.ndarray  # (K, m)
     batch_residual: np.ndarray  # (K, S)
     batch_modal: np.ndarray  # (K, S)
+    blocks: np.ndarray  # (R, R, 4, 4) residual flexibility between row pairs' element DOFs
+    keys: np.ndarray  # (R, R, 4) int: first and last DOFs of the elements of blocks[a, b] (−1: none)
 
 
 def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int) -> Work:
@@ -140,7 +143,8 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int) -
     return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
                 np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
                 np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
-                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, n_supports)))
+                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, n_supports)),
+                np.zeros((r, r, 4, 4)), np.full((r, r, 4), -1, dtype=np.int64))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -164,35 +168,43 @@ def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _residual_pair(band, dofs, weights, i, a, b):
+def _residual_pair(band, dofs, weights, i, a, b, blocks, keys):
     """N_aᵀ G N_b at step i: the left-out modes' static flexibility between rows a and b (m/N),
-    zero beyond the stored band."""
-    half = band.shape[1] // 2
+    zero beyond the stored band. The 4×4 block of G between the two points' DOFs is kept in
+    blocks[a, b] and read from the band again only when a point enters another element."""
+    # an element's first and last DOF identify it (held DOFs read as 0, so one alone may not)
+    if keys[a, b, 0] != dofs[i, a, 0] or keys[a, b, 1] != dofs[i, a, 3] or keys[a, b, 2] != dofs[i, b, 0] \
+            or keys[a, b, 3] != dofs[i, b, 3]:
+        half = band.shape[1] // 2
+        keys[a, b, 0], keys[a, b, 1] = dofs[i, a, 0], dofs[i, a, 3]
+        keys[a, b, 2], keys[a, b, 3] = dofs[i, b, 0], dofs[i, b, 3]
+        for k in range(4):
+            da = dofs[i, a, k]
+            for idx in range(4):
+                offset = dofs[i, b, idx] - da
+                blocks[a, b, k, idx] = band[da, offset + half] if -half <= offset <= half else 0.0
     total = 0.0
     for k in range(4):
-        da = dofs[i, a, k]
         wa = weights[i, a, k]
-        for l in range(4):
-            offset = dofs[i, b, l] - da
-            if -half <= offset <= half:
-                total += wa * weights[i, b, l] * band[da, offset + half]
+        for idx in range(4):
+            total += wa * weights[i, b, idx] * blocks[a, b, k, idx]
     return total
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     """Advance the steps of a chunk; the chunk's step i is the run's step first + i (its
-    geometry and loads are row i of the chunk arrays). Returns −1, or the index i at which the run diverged (non-finite or runaway
-    values, or an active set that did not settle)."""
+    geometry and loads are row i of the chunk arrays). Returns −1, or the index i at which the
+    run diverged (non-finite or runaway values, or an active set that did not settle)."""
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface = rows
-    fdofs, fweights, fvalues, fsurface, panto_load = loads
+    fdofs, fweights, fvalues, fsurface, panto_load, panto_response = loads
     probe_rows, probe_res, support_rows_t, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
-     batch, batch_residual, batch_modal) = work
+     batch, batch_residual, batch_modal, blocks, keys) = work
     dt, alpha, beta, gamma, a0, _, weight, every = coef
 
     n = o_gap.shape[0]
@@ -227,10 +239,12 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             qpred[k] = q[k] + dt * dq[k] + c_u * ddq[k]
             qvpred[k] = dq[k] + c_v * ddq[k]
         for k in range(d):
-            total = 0.0
-            for l in range(d):
-                total += (tq[k, l] * q[l] + tv[k, l] * dq[l] + ta[k, l] * ddq[l]
-                          + inv_sp[k, l] * (weight * panto_load[i, l] - alpha * qload_prev[l]))
+            total = panto_response[i, k]
+            for idx in range(d):
+                total += tq[k, idx] * q[idx] + tv[k, idx] * dq[idx] + ta[k, idx] * ddq[idx]
+            if alpha != 0.0:
+                for idx in range(d):
+                    total -= alpha * inv_sp[k, idx] * qload_prev[idx]
             qfree[k] = total
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
@@ -238,11 +252,13 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1)
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
-            h[r, r] = self_ + (inv_sp[c, c] if c >= 0 else 0.0) + _residual_pair(band, rdofs, rweights, i, r, r) / weight
+            pantograph = inv_sp[c, c] if c >= 0 else 0.0
+            h[r, r] = self_ + pantograph + _residual_pair(band, rdofs, rweights, i, r, r, blocks, keys) / weight
             if r > 0:
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
-                h[r - 1, r] = h[r, r - 1] = cross + link + _residual_pair(band, rdofs, rweights, i, r - 1, r) / weight
+                residual = _residual_pair(band, rdofs, rweights, i, r - 1, r, blocks, keys)
+                h[r - 1, r] = h[r, r - 1] = cross + link + residual / weight
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
                 total = 0.0
@@ -250,7 +266,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
-                h[r, s] = h[s, r] = total + link + _residual_pair(band, rdofs, rweights, i, r, s) / weight
+                h[r, s] = h[s, r] = total + link + _residual_pair(band, rdofs, rweights, i, r, s, blocks, keys) / weight
         if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
             return i
         for r in range(n_r):
@@ -335,15 +351,15 @@ def _residual_point(band, pdofs, pweights, i, point, rdofs, rweights, force, fva
         da = pdofs[i, point, k]
         wa = pweights[i, point, k]
         for r in range(rdofs.shape[1]):
-            for l in range(4):
-                offset = rdofs[i, r, l] - da
+            for idx in range(4):
+                offset = rdofs[i, r, idx] - da
                 if -half <= offset <= half:
-                    total += wa * rweights[i, r, l] * force[r] * band[da, offset + half]
+                    total += wa * rweights[i, r, idx] * force[r] * band[da, offset + half]
         for f in range(pdofs.shape[1]):
-            for l in range(4):
-                offset = pdofs[i, f, l] - da
+            for idx in range(4):
+                offset = pdofs[i, f, idx] - da
                 if -half <= offset <= half:
-                    total += wa * pweights[i, f, l] * fvalues[i, f] * band[da, offset + half]
+                    total += wa * pweights[i, f, idx] * fvalues[i, f] * band[da, offset + half]
     return total
 
 
@@ -398,15 +414,15 @@ def _residual_deflection(residual, rdofs, rweights, force, fdofs, fweights, fval
     for r in range(n_q):
         out[row, r] = 0.0
     for p in range(rdofs.shape[1]):  # inner loops run along contiguous rows of residual
-        for l in range(4):
-            w = rweights[i, p, l] * force[p]
-            dof = rdofs[i, p, l]
+        for idx in range(4):
+            w = rweights[i, p, idx] * force[p]
+            dof = rdofs[i, p, idx]
             for r in range(n_q):
                 out[row, r] += w * residual[dof, r]
     for f in range(fdofs.shape[1]):
-        for l in range(4):
-            w = fweights[i, f, l] * fvalues[i, f]
-            dof = fdofs[i, f, l]
+        for idx in range(4):
+            w = fweights[i, f, idx] * fvalues[i, f]
+            dof = fdofs[i, f, idx]
             for r in range(n_q):
                 out[row, r] += w * residual[dof, r]
 

@@ -111,8 +111,9 @@ class Stepper:
         s = self.system
         out = ChunkOutputs.allocate(chunk.size, s.rows.count, len(s.moving_forces), len(s.probe_x))
         rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, chunk.row_dofs, chunk.row_weights, chunk.row_surface)
+        response = np.ascontiguousarray(coef.weight * chunk.pantograph_load @ chain.inv_sp.T)
         loads = _kernel.Loads(chunk.force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
-                              chunk.pantograph_load)
+                              chunk.pantograph_load, response)
         kernel_out = _kernel.Outputs(out.gap, out.collector, out.force_wire, out.probe)
         started = time.perf_counter()
         failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, self._fixed, self._state,
