@@ -83,7 +83,7 @@ class Loads(NamedTuple):
 class Fixed(NamedTuple):
     """Fixed output points: probes and supports, modes and residual flexibility there."""
 
-    probe_rows: np.ndarray  # (Q, m)
+    probe_rows_t: np.ndarray  # (m, Q) mode shapes at the probes, transposed
     probe_residual: np.ndarray  # (n_dofs, Q)
     support_rows_t: np.ndarray  # (m, S)
     support_residual: np.ndarray  # (n_dofs, S)
@@ -131,20 +131,20 @@ class Work(NamedTuple):
     kappa: np.ndarray
     force: np.ndarray
     lcp: np.ndarray  # (R, R + 1)
-    batch: np.ndarray  # (K, m)
+    batch: np.ndarray  # (K, m) modal coordinates at support samples
     batch_residual: np.ndarray  # (K, S)
     batch_modal: np.ndarray  # (K, S)
-    blocks: np.ndarray  # (R, R, 4, 4) residual flexibility between row pairs' element DOFs
-    keys: np.ndarray  # (R, R, 4) int: first and last DOFs of the elements of blocks[a, b] (−1: none)
+    probe_batch: np.ndarray  # (K, m) modal coordinates of the last steps, for the probes
+    probe_modal: np.ndarray  # (K, Q)
 
 
-def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int) -> Work:
+def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int) -> Work:
     r = n_rows
     return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
                 np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
                 np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
                 np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, n_supports)),
-                np.zeros((r, r, 4, 4)), np.full((r, r, 4), -1, dtype=np.int64))
+                np.zeros((SUPPORT_BATCH, m)), np.zeros((SUPPORT_BATCH, n_probes)))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -168,26 +168,27 @@ def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev):
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _residual_pair(band, dofs, weights, i, a, b, blocks, keys):
+def _residual_pair(band, dofs, weights, i, a, b):
     """N_aᵀ G N_b at step i: the left-out modes' static flexibility between rows a and b (m/N),
-    zero beyond the stored band. The 4×4 block of G between the two points' DOFs is kept in
-    blocks[a, b] and read from the band again only when a point enters another element."""
-    # an element's first and last DOF identify it (held DOFs read as 0, so one alone may not)
-    if keys[a, b, 0] != dofs[i, a, 0] or keys[a, b, 1] != dofs[i, a, 3] or keys[a, b, 2] != dofs[i, b, 0] \
-            or keys[a, b, 3] != dofs[i, b, 3]:
-        half = band.shape[1] // 2
-        keys[a, b, 0], keys[a, b, 1] = dofs[i, a, 0], dofs[i, a, 3]
-        keys[a, b, 2], keys[a, b, 3] = dofs[i, b, 0], dofs[i, b, 3]
-        for k in range(4):
-            da = dofs[i, a, k]
-            for idx in range(4):
-                offset = dofs[i, b, idx] - da
-                blocks[a, b, k, idx] = band[da, offset + half] if -half <= offset <= half else 0.0
+    read from the band, zero beyond it. (Caching the 4×4 block per element pair was slower:
+    the rarely taken refresh branch cost more than the band reads it saved.)"""
+    half = band.shape[1] // 2
+    b0, b1, b2, b3 = dofs[i, b, 0], dofs[i, b, 1], dofs[i, b, 2], dofs[i, b, 3]
+    if b0 - dofs[i, a, 3] > half or dofs[i, a, 0] - b3 > half:  # farther apart than the band
+        return 0.0
+    u0, u1, u2, u3 = weights[i, b, 0], weights[i, b, 1], weights[i, b, 2], weights[i, b, 3]
     total = 0.0
     for k in range(4):
-        wa = weights[i, a, k]
-        for idx in range(4):
-            total += wa * weights[i, b, idx] * blocks[a, b, k, idx]
+        da = dofs[i, a, k]
+        if abs(b0 - da) <= half and abs(b3 - da) <= half:  # the usual case: all four in the band
+            base = half - da
+            total += weights[i, a, k] * (u0 * band[da, b0 + base] + u1 * band[da, b1 + base]
+                                         + u2 * band[da, b2 + base] + u3 * band[da, b3 + base])
+        else:
+            for idx in range(4):
+                offset = dofs[i, b, idx] - da
+                if -half <= offset <= half:
+                    total += weights[i, a, k] * weights[i, b, idx] * band[da, offset + half]
     return total
 
 
@@ -200,11 +201,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response = loads
-    probe_rows, probe_res, support_rows_t, support_res = fixed
+    probe_rows_t, probe_res, support_rows_t, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
-     batch, batch_residual, batch_modal, blocks, keys) = work
+     batch, batch_residual, batch_modal, probe_batch, probe_modal) = work
     dt, alpha, beta, gamma, a0, _, weight, every = coef
 
     n = o_gap.shape[0]
@@ -213,7 +214,9 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     n_r = collector.shape[0]
     n_f = fdofs.shape[1]
     n_s = support_res.shape[1]
+    n_q = probe_res.shape[1]
     batched = 0
+    probed = 0
     sample = (first + every - 1) // every * every  # next sampled step (no division per step)
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
     for r in range(n_r):
@@ -253,11 +256,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
-            h[r, r] = self_ + pantograph + _residual_pair(band, rdofs, rweights, i, r, r, blocks, keys) / weight
+            h[r, r] = self_ + pantograph + _residual_pair(band, rdofs, rweights, i, r, r) / weight
             if r > 0:
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
-                residual = _residual_pair(band, rdofs, rweights, i, r - 1, r, blocks, keys)
+                residual = _residual_pair(band, rdofs, rweights, i, r - 1, r)
                 h[r - 1, r] = h[r, r - 1] = cross + link + residual / weight
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
@@ -266,7 +269,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
-                h[r, s] = h[s, r] = total + link + _residual_pair(band, rdofs, rweights, i, r, s, blocks, keys) / weight
+                h[r, s] = h[s, r] = total + link + _residual_pair(band, rdofs, rweights, i, r, s) / weight
         if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
             return i
         for r in range(n_r):
@@ -307,7 +310,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         # outputs
         for r in range(n_r):
             if not abs(gap[r]) <= 1e30:  # false for NaN and inf too
-                return i
+                return i  # (probes of the unflushed steps stay incomplete: the run is refused)
             o_gap[i, r] = gap[r]
             o_collector[i, r] = q[collector[r]] if collector[r] >= 0 else 0.0
         for f in range(n_f):
@@ -319,13 +322,14 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             if not abs(wire) <= 1e30:
                 return i
             o_fwire[i, f] = wire
-        if probe_rows.shape[0] > 0:
+        if n_q > 0:  # residual now; the modes' part in one matrix product per batch of steps
             _residual_deflection(probe_res, rdofs, rweights, force, fdofs, fweights, fvalues, i, o_probe, i)
-            for r in range(probe_rows.shape[0]):
-                total = 0.0
-                for j in range(m):
-                    total += probe_rows[r, j] * eta[j]
-                o_probe[i, r] += total
+            for j in range(m):
+                probe_batch[probed, j] = eta[j]
+            probed += 1
+            if probed == probe_batch.shape[0]:
+                _flush_probes(probe_batch, probe_modal, probe_rows_t, probed, o_probe, i + 1)
+                probed = 0
         if step == sample and n_s > 0:
             sample += every
             _residual_deflection(support_res, rdofs, rweights, force, fdofs, fweights, fvalues, i,
@@ -338,6 +342,8 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 batched = 0
     if batched > 0:
         _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, support_max)
+    if probed > 0:
+        _flush_probes(probe_batch, probe_modal, probe_rows_t, probed, o_probe, n)
     return -1
 
 
@@ -436,3 +442,12 @@ def _flush_supports(batch, batch_residual, batch_modal, rows_t, count, support_m
     for i in range(count):
         for r in range(support_max.shape[0]):
             support_max[r] = max(support_max[r], batch_modal[i, r] + batch_residual[i, r])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _flush_probes(batch, modal, rows_t, count, probe, end):
+    """Add the modes' part to the probe displacements of the ``count`` steps before ``end``."""
+    np.dot(batch[:count], rows_t, modal[:count])
+    for i in range(count):
+        for r in range(probe.shape[1]):
+            probe[end - count + i, r] += modal[i, r]

@@ -54,14 +54,15 @@ class Stepper:
         omega2 = (2 * np.pi * freqs) ** 2
         self._phi, self._omega2, self._cmod, self._band = phi, omega2, cmod, band
         probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, len(freqs))
-        self._fixed = _kernel.Fixed(probe_rows, np.ascontiguousarray(probe_res.T),
+        self._fixed = _kernel.Fixed(np.ascontiguousarray(probe_rows.T), np.ascontiguousarray(probe_res.T),
                                     np.ascontiguousarray(phi[supports[self._free_supports]].T),
                                     np.ascontiguousarray(support_res.T))
         m, d, n_r = len(freqs), system.chain_dofs, system.rows.count
         self._state = _kernel.State(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
                                     np.zeros(m), np.zeros(d), np.ones(n_r, dtype=np.bool_),
                                     np.full(len(self._free_supports), -np.inf))
-        self._work = _kernel.allocate_work(m, d, n_r, len(system.moving_forces), len(self._free_supports))
+        self._work = _kernel.allocate_work(m, d, n_r, len(system.moving_forces), len(self._free_supports),
+                                           len(system.probe_x))
         self._dynamic = self._operators(integrator.mass_factor, integrator.velocity_factor,
                                         integrator.damping_factor, integrator.stiffness_factor)
         self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff), "highest_mode_hz": float(freqs[-1]),
