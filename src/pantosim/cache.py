@@ -25,13 +25,31 @@ from ._atomic import write_atomic
 
 MEMORY_SIZE = 8  # entries kept in memory (a sweep over speed or tolerances reuses them)
 DISK_LIMIT = 2**30  # bytes of cache files kept on disk
-FORMAT = "1"  # bump when the meaning of a cached value changes
+FORMAT = "2"  # bump when the meaning of a cached value changes (2: C-ordered mode shapes)
 
 _MEMORY: dict = {}
 
 
+_DIGESTS: dict = {}  # recent fingerprints by the identity of their parts (kept alive here)
+
+
 def fingerprint(*parts: sp.spmatrix | np.ndarray) -> str:
-    """A digest of sparse matrices (shape, pattern, values) and arrays: equal digests, equal inputs."""
+    """A digest of sparse matrices (shape, pattern, values) and arrays: equal digests, equal inputs.
+
+    The digest of the same objects is remembered (models are never changed in place once
+    built, see ``catenary.build_catenary``), so a rerun does not hash its matrices again."""
+    key = tuple(id(part) for part in parts)
+    known = _DIGESTS.get(key)
+    if known is not None and all(a is b for a, b in zip(known[0], parts)):
+        return known[1]
+    digest = _digest(parts)
+    while len(_DIGESTS) >= 4 * MEMORY_SIZE:
+        _DIGESTS.pop(next(iter(_DIGESTS)))
+    _DIGESTS[key] = (parts, digest)
+    return digest
+
+
+def _digest(parts) -> str:
     digest = hashlib.sha256()
     for part in parts:
         if sp.issparse(part):

@@ -54,7 +54,7 @@ def _lowest(k, m, count: int):
         values, vectors = values[order], vectors[:, order]
         # eigsh normalises in M already; renormalise to be exact to rounding
         vectors = vectors / np.sqrt(np.einsum("ij,ij->j", vectors, m @ vectors))
-    return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), vectors
+    return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), np.ascontiguousarray(vectors)  # rows: DOFs
 
 
 BAND_TOLERANCE = 1e-4  # residual flexibility dropped beyond the band, relative to the largest compliance
@@ -99,18 +99,6 @@ def residual_band(catenary, freqs, shapes, *, chunk: int = 256) -> np.ndarray:
             valid = (i >= 0) & (i < n)
             band[i[valid], offset + half] = residual[i[valid], np.flatnonzero(valid)]
     return band
-
-
-def residual_between(band: np.ndarray, dofs_a, weights_a, dofs_b, weights_b) -> np.ndarray:
-    """N_aᵀ G N_b for point sets (..., A, 4) and (..., B, 4): the band's flexibility between
-    every pair of points, (..., A, B), m/N."""
-    half = band.shape[1] // 2
-    offset = dofs_b[..., None, :, None, :] - dofs_a[..., :, None, :, None]  # (..., A, B, 4, 4)
-    near = np.abs(offset) <= half
-    rows = np.broadcast_to(dofs_a[..., :, None, :, None], offset.shape)
-    values = np.where(near, band[rows, np.where(near, offset + half, 0)], 0.0)
-    weights = weights_a[..., :, None, :, None] * weights_b[..., None, :, None, :]
-    return (weights * values).sum(axis=(-1, -2))
 
 
 def residual_columns(catenary, freqs, shapes, loads: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -52,12 +52,21 @@ DESCRIPTIONS = {
 }
 
 
-@dataclass(eq=False)
 class Result:
-    """A finished run: ``dataset`` (xarray) and ``summary`` (the dict of summary.json)."""
+    """A finished run: ``dataset`` (xarray) and ``summary`` (the dict of summary.json).
 
-    dataset: xr.Dataset
-    summary: dict
+    The Dataset is built when first asked for (a study that keeps only statistics never
+    pays for it); give either a Dataset or a function that builds one."""
+
+    def __init__(self, dataset: xr.Dataset | Callable[[], xr.Dataset], summary: dict):
+        self._dataset = dataset
+        self.summary = summary
+
+    @property
+    def dataset(self) -> xr.Dataset:
+        if callable(self._dataset):
+            self._dataset = self._dataset()
+        return self._dataset
 
     def save(self, out_dir: str | Path, *, csv: bool = True) -> dict[str, Path]:
         """Write result.nc, summary.json (and timeseries.csv) atomically under ``out_dir``."""
@@ -148,37 +157,40 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         "units": {"force": "N", "length": "m", "time": "s", "speed": "km/h"},
     }
 
-    dims_pt = ("pantograph", "time")
-    import xarray as xr  # on use: xarray and pandas take half a second to import
+    def build_dataset():
+        dims_pt = ("pantograph", "time")
+        import xarray as xr  # on use: xarray and pandas take half a second to import
 
-    variables = {
-        "contact_force": (dims_pt, force),
-        "contact_force_filtered": (dims_pt, filtered),
-        "head_displacement": (dims_pt, head),
-        "wire_height": (dims_pt, wire),
-        "position": (dims_pt, position),
-        "speed": (("time",), speed),
-        "probe_displacement": (("probe", "time"), out.probe.T.copy()),
-        "support_uplift_max": (("support",), support_max.copy()),
-    }
-    coords = {"time": time, "pantograph": names, "probe": system.probe_x, "support": supports}
-    if rows.count > len(system.lumped):  # several strips, or fixed unilateral rows: forces per row
-        variables["row_force"] = (("row", "time"), row_force.T.copy())
-        coords["row"] = rows.names
-    dataset = xr.Dataset(
-        variables,
-        coords=coords,
-        attrs={
-            "title": case.title,
-            "source": f"pantosim {__version__}",
-            "solver": solver,
-            "case_json": json.dumps(case.to_toml_dict()),
-            "summary_json": json.dumps(summary),
-            "filter_hz": case.run.filter_hz,
-            "conventions": "SI units; z upward; x along the track from the first support",
-        },
-    )
-    for name in dataset.variables:
-        if name in UNITS:
-            dataset[name].attrs.update(units=UNITS[name], long_name=DESCRIPTIONS[name])
-    return Result(dataset=dataset, summary=summary)
+        variables = {
+            "contact_force": (dims_pt, force),
+            "contact_force_filtered": (dims_pt, filtered),
+            "head_displacement": (dims_pt, head),
+            "wire_height": (dims_pt, wire),
+            "position": (dims_pt, position),
+            "speed": (("time",), speed),
+            "probe_displacement": (("probe", "time"), out.probe.T.copy()),
+            "support_uplift_max": (("support",), support_max.copy()),
+        }
+        coords = {"time": time, "pantograph": names, "probe": system.probe_x, "support": supports}
+        if rows.count > len(system.lumped):  # several strips, or fixed unilateral rows: forces per row
+            variables["row_force"] = (("row", "time"), row_force.T.copy())
+            coords["row"] = rows.names
+        dataset = xr.Dataset(
+            variables,
+            coords=coords,
+            attrs={
+                "title": case.title,
+                "source": f"pantosim {__version__}",
+                "solver": solver,
+                "case_json": json.dumps(case.to_toml_dict()),
+                "summary_json": json.dumps(summary),
+                "filter_hz": case.run.filter_hz,
+                "conventions": "SI units; z upward; x along the track from the first support",
+            },
+        )
+        for name in dataset.variables:
+            if name in UNITS:
+                dataset[name].attrs.update(units=UNITS[name], long_name=DESCRIPTIONS[name])
+        return dataset
+
+    return Result(dataset=build_dataset, summary=summary)

@@ -28,7 +28,7 @@ from .solvers.history import History
 from .system import build_system, working_heights
 from .train import BaseMotion, Still, Trajectory, steps_until
 
-CHUNK_STEPS = 4096  # steps per geometry chunk and kernel call
+CHUNK_STEPS = 16384  # steps per geometry chunk and kernel call (a few MB of geometry)
 
 
 @dataclass(frozen=True, eq=False)

@@ -125,15 +125,17 @@ class System:
             dofs = np.concatenate([dofs, np.broadcast_to(fixed.dofs, (n, *fixed.dofs.shape))], axis=1)
             weights = np.concatenate([weights, np.broadcast_to(fixed.weights, (n, *fixed.weights.shape))], axis=1)
             surface = np.concatenate([surface, np.broadcast_to(fixed.offset, (n, fixed.count))], axis=1)
-        offsets = np.array([p.offset for p in self.moving_forces], dtype=float)
-        fx = train_x[:, None] + offsets[None, :]
-        fdofs, fweights, fsurface = self.catenary.geometry(fx)
-        speed_kmh = 3.6 * speed[:, None]
-        values = np.column_stack([p.uplift.force(speed_kmh[:, 0]) for p in self.moving_forces]) \
-            if self.moving_forces else np.zeros((n, 0))
+        speed_kmh = 3.6 * speed
+        if self.moving_forces:
+            offsets = np.array([p.offset for p in self.moving_forces], dtype=float)
+            fdofs, fweights, fsurface = self.catenary.geometry(train_x[:, None] + offsets[None, :])
+            values = np.column_stack([p.uplift.force(speed_kmh) for p in self.moving_forces])
+        else:
+            fdofs, fweights = np.zeros((n, 0, POINT_DOFS), dtype=np.int64), np.zeros((n, 0, POINT_DOFS))
+            fsurface = values = np.zeros((n, 0))
         return Chunk(first, time, train_x, speed, np.ascontiguousarray(dofs), np.ascontiguousarray(weights),
                      np.ascontiguousarray(surface), fdofs, fweights, values, fsurface,
-                     self._pantograph_load(time, speed_kmh[:, 0], bases))
+                     self._pantograph_load(time, speed_kmh, bases))
 
     def _pantograph_load(self, time, speed_kmh, bases) -> np.ndarray:
         """(n, d): uplift F0(v) plus the car-body spring and dashpot on each lowest mass."""
@@ -230,23 +232,19 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
                                                        rows.stiffness[:rows.moving])[rows.pantograph[:rows.moving]]
     owner = rows.pantograph[:rows.moving]
     membership = (owner[:, None] == np.arange(n_p)[None, :]) * share[:, None]  # (R, P): Σ over a head's rows
-    surface_sum, count, uplift_sum = np.zeros(n_p), np.zeros(n_p), np.zeros(n_p)
-    first_in, last_in = np.full(n_p, n_steps), np.full(n_p, -1)
-    for first in range(0, n_steps, 65536):  # every step, in blocks of bounded memory
-        steps = np.arange(first, min(n_steps, first + 65536))
-        t = steps * system.dt
-        x = trajectory.position(t)
-        inside = (x[:, None] + offsets >= x0) & (x[:, None] + offsets <= x1)
-        surface = system.catenary.irregularity(x[:, None] + rows.offset[None, :rows.moving])
-        weighted = surface @ membership
-        uplift = np.column_stack([p.uplift.force(3.6 * trajectory.speed(t)) for p in system.lumped])
-        surface_sum += np.where(inside, weighted, 0.0).sum(0)
-        uplift_sum += np.where(inside, uplift, 0.0).sum(0)
-        count += inside.sum(0)
-        hit = inside.any(0)
-        first_in = np.where(hit, np.minimum(first_in, steps[np.argmax(inside, 0)]), first_in)
-        last_in = np.where(hit, np.maximum(last_in, steps[len(steps) - 1 - np.argmax(inside[::-1], 0)]), last_in)
-    mean_uplift = uplift_sum / count
+    first_in, last_in = _window_steps(trajectory, n_steps, system.dt, offsets, x0, x1)
+    irregularity, mean_uplift = np.zeros(n_p), np.zeros(n_p)
+    for p, entry in enumerate(system.lumped):  # every step in the window, in blocks of bounded memory
+        own = owner == p
+        for first in range(first_in[p], last_in[p] + 1, 65536):
+            t = np.arange(first, min(last_in[p] + 1, first + 65536)) * system.dt
+            x = trajectory.position(t)
+            irregularity[p] += (system.catenary.irregularity(x[:, None] + rows.offset[None, :rows.moving][:, own])
+                                @ share[own]).sum()
+            mean_uplift[p] += entry.uplift.force(3.6 * trajectory.speed(t)).sum()
+    count = last_in - first_in + 1
+    irregularity /= count
+    mean_uplift /= count
 
     per_panto = max(1, COMPLIANCE_SAMPLES // n_p)
     samples = np.unique(np.concatenate([np.linspace(a, b, min(b - a + 1, per_panto)).astype(np.int64)
@@ -269,4 +267,28 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
         keep = (samples >= first_in[p]) & (samples <= last_in[p])
         mean_rise[p] = _step_mean(samples[keep], weighted_rise[keep, p])
     total_stiffness = np.bincount(rows.pantograph[:rows.moving], rows.stiffness[:rows.moving])
-    return surface_sum / count + mean_rise + mean_uplift / total_stiffness, mean_uplift
+    return irregularity + mean_rise + mean_uplift / total_stiffness, mean_uplift
+
+
+def _window_steps(trajectory: Trajectory, n_steps: int, dt: float, offsets, x0: float, x1: float):
+    """First and last step at which each point at ``offsets`` from the train lies in [x0, x1]
+    (the train only moves forward, so these steps are contiguous), as the statistics count them."""
+    first, last = np.zeros(len(offsets), dtype=np.int64), np.zeros(len(offsets), dtype=np.int64)
+    def inside(step, offset):
+        return x0 <= float(trajectory.position(step * dt)) + offset <= x1
+
+    def step_at(x):
+        return int(np.clip(round(trajectory.time_at(max(x, float(trajectory.knots_x[0]))) / dt), 0, n_steps - 1))
+
+    for p, offset in enumerate(offsets):
+        a, b = step_at(x0 - offset), step_at(x1 - offset)
+        while a > 0 and inside(a - 1, offset):  # rounding at the edges: settle on the exact test
+            a -= 1
+        while a < n_steps - 1 and not inside(a, offset):
+            a += 1
+        while b < n_steps - 1 and inside(b + 1, offset):
+            b += 1
+        while b > a and not inside(b, offset):
+            b -= 1
+        first[p], last[p] = a, b
+    return first, last

@@ -52,6 +52,8 @@ class Trajectory:
     def position(self, t) -> np.ndarray:
         """x (m) at times ``t`` (s, not before start_time)."""
         t = np.asarray(t, dtype=float)
+        if len(self.knots_x) == 1:  # constant speed
+            return self.knots_x[0] + self.knots_v[0] * (t - self.knots_t[0])
         k, g, tau = self._segments(t)
         v0 = self.knots_v[k]
         safe = np.where(g != 0.0, g, 1.0)
@@ -59,7 +61,10 @@ class Trajectory:
 
     def speed(self, t) -> np.ndarray:
         """v (m/s) at times ``t`` (s)."""
-        k, g, tau = self._segments(np.asarray(t, dtype=float))
+        t = np.asarray(t, dtype=float)
+        if len(self.knots_x) == 1:
+            return np.full(t.shape, self.knots_v[0])
+        k, g, tau = self._segments(t)
         return self.knots_v[k] * np.exp(g * tau)
 
     def time_at(self, x: float) -> float:

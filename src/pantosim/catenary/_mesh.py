@@ -28,3 +28,26 @@ def hermite_locate(nodes, x, element, weights):
         weights[i, 2] = 3.0 * s2 - 2.0 * s3
         weights[i, 3] = h * (s3 - s2)
     return -1
+
+
+@njit(cache=True)
+def hermite_points(nodes, dynamic_index, profile, x, dofs, weights, height):
+    """For positions x (N,): the dynamic DOFs (N, 4) and weights (N, 4) of each point (a held
+    DOF as index 0, weight 0) and the height (N,) of the nodal ``profile`` (full DOFs) there.
+    Returns −1, or the index of the first position off the mesh."""
+    bad = hermite_locate(nodes, x, dofs[:, 0], weights)
+    if bad >= 0:
+        return bad
+    for i in range(x.shape[0]):
+        first = 2 * dofs[i, 0]
+        total = 0.0
+        for k in range(4):
+            total += weights[i, k] * profile[first + k]
+            dof = dynamic_index[first + k]
+            if dof >= 0:
+                dofs[i, k] = dof
+            else:
+                dofs[i, k] = 0
+                weights[i, k] = 0.0
+        height[i] = total
+    return -1

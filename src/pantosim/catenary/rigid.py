@@ -20,7 +20,7 @@ from scipy.sparse.linalg import spsolve
 
 from ..irregularity import wear_profile
 from . import beam
-from ._mesh import hermite_locate
+from ._mesh import hermite_locate, hermite_points
 from .interface import FixedRows, OutsideStructure
 
 
@@ -65,10 +65,8 @@ class RigidCatenaryModel:
         The displacement at x is ``(weights * u[dofs]).sum(-1)``; the same weights spread a
         point force onto the DOFs. Constrained DOFs get index 0 and weight 0.
         """
-        full, weights = self._locate_full(x)
-        dofs = self.dynamic_index[full]
-        weights = np.where(dofs >= 0, weights, 0.0)
-        return np.maximum(dofs, 0), weights
+        dofs, weights, _ = self.geometry(x)
+        return dofs, weights
 
     def static_height(self, x: np.ndarray) -> np.ndarray:
         """Static height z0 of the bar at ``x`` under self-weight and support deviations, m."""
@@ -86,13 +84,17 @@ class RigidCatenaryModel:
 
     def geometry(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``locate(x)`` and ``surface_height(x)`` at once, locating each point once."""
-        full, raw = self._locate_full(x)
-        dofs = self.dynamic_index[full]
-        height = (raw * self.static_profile[full]).sum(axis=-1)
+        x = np.asarray(x, dtype=float)
+        flat = np.ascontiguousarray(x.ravel())
+        dofs, weights, height = np.empty((flat.size, 4), dtype=np.int64), np.empty((flat.size, 4)), np.empty(flat.size)
+        bad = hermite_points(self.nodes, self.dynamic_index, self.static_profile, flat, dofs, weights, height)
+        if bad >= 0:
+            raise OutsideStructure(f"x = {flat[bad]:g} m lies off the bar [{self.nodes[0]:g}, {self.nodes[-1]:g}] m")
+        height = height.reshape(x.shape)
         wear = self.params.wear
         if wear is not None:
             height = height + wear_profile(x, wear.amplitude, wear.wavelength)
-        return np.maximum(dofs, 0), np.where(dofs >= 0, raw, 0.0), height
+        return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height
 
     def _locate_full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         element, weights = _locate(x, self.nodes)

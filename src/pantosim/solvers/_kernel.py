@@ -451,3 +451,22 @@ def _flush_probes(batch, modal, rows_t, count, probe, end):
     for i in range(count):
         for r in range(probe.shape[1]):
             probe[end - count + i, r] += modal[i, r]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def mode_rows(phi, dofs, weights, out):
+    """out[p] = Σ_k weights[p, k]·phi[dofs[p, k]]: the mode shapes at points (P, 4) -> (P, m)."""
+    for p in range(dofs.shape[0]):
+        d0, d1, d2, d3 = dofs[p, 0], dofs[p, 1], dofs[p, 2], dofs[p, 3]
+        w0, w1, w2, w3 = weights[p, 0], weights[p, 1], weights[p, 2], weights[p, 3]
+        for j in range(phi.shape[1]):
+            out[p, j] = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def residual_matrix(band, dofs, weights, out):
+    """out[s, a, b] = N_aᵀ G N_b between the points (S, N, 4) of each sample s (m/N)."""
+    for s in range(dofs.shape[0]):
+        for a in range(dofs.shape[1]):
+            for b in range(dofs.shape[1]):
+                out[s, a, b] = _residual_pair(band, dofs, weights, s, a, b)

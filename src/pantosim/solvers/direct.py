@@ -93,6 +93,7 @@ class Stepper:
         s, state = self.system, self._state
         held = s.rows.collector >= 0
         out.gap[i] = gap
+        out.collector[i] = 0.0
         out.collector[i, held] = u[self.n_cat + s.rows.collector[held]]
         if chunk.force_values.shape[1]:
             out.force_wire[i] = (chunk.force_weights[i] * u[chunk.force_dofs[i]]).sum(-1) + chunk.force_surface[i]

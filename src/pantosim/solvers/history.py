@@ -18,7 +18,8 @@ class ChunkOutputs:
 
     @classmethod
     def allocate(cls, n: int, n_rows: int, n_forces: int, n_probes: int) -> ChunkOutputs:
-        return cls(np.zeros((n, n_rows)), np.zeros((n, n_rows)), np.zeros((n, n_forces)), np.zeros((n, n_probes)))
+        """Outputs to be filled (every entry is written by the solver)."""
+        return cls(np.empty((n, n_rows)), np.empty((n, n_rows)), np.empty((n, n_forces)), np.empty((n, n_probes)))
 
 
 @dataclass(eq=False)

@@ -22,7 +22,7 @@ import numpy as np
 from ..cache import cached, fingerprint
 from ..errors import CaseError, SimulationDiverged
 from ..integrators import Newmark
-from ..modes import catenary_modes, residual_band, residual_between, residual_columns
+from ..modes import catenary_modes, residual_band, residual_columns
 from ..system import Chunk, System
 from . import _kernel
 from .history import ChunkOutputs
@@ -53,7 +53,7 @@ class Stepper:
                             lambda: (_probe_residual(system, freqs, phi),))
         omega2 = (2 * np.pi * freqs) ** 2
         self._phi, self._omega2, self._cmod, self._band = phi, omega2, cmod, band
-        probe_rows = np.einsum("rl,rlj->rj", system.probe_weights, phi[system.probe_dofs]).reshape(-1, len(freqs))
+        probe_rows = _mode_rows(phi, system.probe_dofs, system.probe_weights)
         self._fixed = _kernel.Fixed(np.ascontiguousarray(probe_rows.T), np.ascontiguousarray(probe_res.T),
                                     np.ascontiguousarray(phi[supports[self._free_supports]].T),
                                     np.ascontiguousarray(support_res.T))
@@ -95,10 +95,12 @@ class Stepper:
 
     def static_rise(self, dofs, weights, forces) -> np.ndarray:
         """The modal model's static rise at points (S, N, 4) under forces (S, N), m."""
-        shapes = np.einsum("snl,snlj->snj", weights, self._phi[dofs])
+        shapes = _mode_rows(self._phi, dofs, weights)
         modal_load = np.einsum("snj,sn->sj", shapes, forces) / self._omega2
         modal = np.einsum("snj,sj->sn", shapes, modal_load)
-        return modal + np.einsum("snk,sk->sn", residual_between(self._band, dofs, weights, dofs, weights), forces)
+        residual = np.empty((*forces.shape, forces.shape[1]))
+        _kernel.residual_matrix(self._band, np.ascontiguousarray(dofs), np.ascontiguousarray(weights), residual)
+        return modal + np.einsum("snk,sk->sn", residual, forces)
 
     def start(self, chunk: Chunk) -> ChunkOutputs:
         """Step 0: the static equilibrium, a step with no inertia or damping and S = K."""
@@ -112,7 +114,7 @@ class Stepper:
         s = self.system
         out = ChunkOutputs.allocate(chunk.size, s.rows.count, len(s.moving_forces), len(s.probe_x))
         rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, chunk.row_dofs, chunk.row_weights, chunk.row_surface)
-        response = np.ascontiguousarray(coef.weight * chunk.pantograph_load @ chain.inv_sp.T)
+        response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         loads = _kernel.Loads(chunk.force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
                               chunk.pantograph_load, response)
         kernel_out = _kernel.Outputs(out.gap, out.collector, out.force_wire, out.probe)
@@ -147,3 +149,11 @@ def _probe_residual(system, freqs, phi):
     for r in range(len(system.probe_x)):
         np.add.at(loads[r], system.probe_dofs[r], system.probe_weights[r])
     return residual_columns(system.catenary, freqs, phi, loads)
+
+
+def _mode_rows(phi, dofs, weights) -> np.ndarray:
+    """Mode shapes (..., m) at points (..., 4)."""
+    out = np.empty((*dofs.shape[:-1], phi.shape[1]))
+    _kernel.mode_rows(phi, np.ascontiguousarray(dofs.reshape(-1, 4)), np.ascontiguousarray(weights.reshape(-1, 4)),
+                      out.reshape(-1, phi.shape[1]))
+    return out
