@@ -22,9 +22,12 @@ def test_example_runs(path):
     x0, _ = case.window
     short = load_case(path, SHORTEN + [f"run.end={x0 + 60.0 - min(p.offset for p in case.pantographs)}"])
     assert short.travel[0] == start
-    summary = simulate(short).summary
+    result = simulate(short)
+    summary, ds = result.summary, result.dataset
     for stats, panto in zip(summary["pantographs"], short.pantographs):
-        f0 = panto.uplift.force(short.run.speed_kmh)
+        position = ds.position.sel(pantograph=panto.name).values
+        in_window = (position >= x0) & (position <= short.window[1])
+        f0 = panto.uplift.force(3.6 * ds.speed.values[in_window]).mean()  # the speed may vary
         assert stats["mean"] == pytest.approx(f0, rel=0.05)
         assert 0 < stats["std"] < stats["mean"]
         assert stats["min"] <= stats["mean"] <= stats["max"]

@@ -207,6 +207,9 @@ def span_command(case_file, speed_kmh, out_dir, overrides):
     from .span import analytical_criteria
 
     case = load_case(case_file, list(overrides))
+    if case.catenary.type != "rigid":
+        raise CaseError("span criteria (eqs. 7 and 8) are those of a rigid bar", key="catenary.type",
+                        file=str(case_file))
     c = analytical_criteria(case, speed_kmh)
     within_70 = "met" if speed_kmh <= c["speed_limit_70pct_kmh"] else "NOT met"
     within_eq8 = "met" if c["span_m"] < c["max_span_eq8_m"] else "NOT met"

@@ -148,3 +148,7 @@ def span_curves(case, out_dir: Path) -> dict[str, Path]:
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
     return save(fig, out_dir, "span_curves")
+
+
+# figures that belong to a catenary type, drawn in every study report of that type: (title, draw(case, out))
+CATENARY_FIGURES = {"rigid": [("Analytical span curves (eqs. 7 and 8)", span_curves)]}

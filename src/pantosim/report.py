@@ -121,7 +121,9 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
         quality = plots.quality_map(rows, study.spec.criteria.max_std_ratio, out)
         if quality:
             figures["σ/Fm over speed and span"] = quality["png"]
-    figures["Analytical span curves (eqs. 7 and 8)"] = plots.span_curves(study.cases[0].case, out)["png"]
+    first = study.cases[0].case
+    for title, draw in plots.CATENARY_FIGURES.get(first.catenary.type, ()):  # what this catenary type draws
+        figures[title] = draw(first, out)["png"]
 
     notes = []
     try:
