@@ -207,3 +207,16 @@ def test_catenary_locate_is_exact_on_a_non_uniform_mesh_and_refuses_points_off_i
         with pytest.raises(OutsideStructure):
             catenary.locate(np.array([1.0, bad]))
     assert catenary.extent == (0.0, 48.0)
+
+
+def test_a_partial_result_before_the_window_has_no_statistics():
+    case = make_case(line(), two_pantographs(), {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1})
+    sim = Simulator(case)
+    sim.advance(steps=20)
+    partial = sim.result()
+    assert partial.summary["run"]["steps"] == 21 and partial.dataset.sizes["time"] == 21
+    leading, trailing = partial.summary["pantographs"]  # leading at x = 11 m, in the window; trailing at 0 m
+    assert isinstance(leading["mean"], float) and trailing["mean"] is None
+    from pantosim.cli import format_summary
+
+    assert "—" in format_summary(partial.summary)

@@ -83,11 +83,13 @@ def format_summary(summary: dict) -> str:
     head = f"{'pantograph':<12}{'mean':>9}{'std':>9}{'stat max':>10}{'stat min':>10}{'max':>9}{'min':>9}{'loss %':>8}"
     lines = [summary.get("title", ""), head, "-" * len(head)]
     for p in summary["pantographs"]:
-        lines.append(f"{p['name']:<12}{p['mean']:>9.2f}{p['std']:>9.2f}{p['stat_max']:>10.2f}"
-                     f"{p['stat_min']:>10.2f}{p['max']:>9.2f}{p['min']:>9.2f}{p['contact_loss_pct']:>8.2f}")
+        cells = [(p[key], width) for key, width in (("mean", 9), ("std", 9), ("stat_max", 10), ("stat_min", 10),
+                                                    ("max", 9), ("min", 9), ("contact_loss_pct", 8))]
+        lines.append(f"{p['name']:<12}" + "".join("—".rjust(w) if v is None else f"{v:>{w}.2f}" for v, w in cells))
     run = summary["run"]
-    lines.append(f"forces in N (filtered at the case's filter_hz); max support uplift "
-                 f"{1e3 * summary['support_uplift_max']:.3f} mm")
+    uplift = summary["support_uplift_max"]
+    lines.append("forces in N (filtered at the case's filter_hz); max support uplift "
+                 + ("—" if uplift is None else f"{1e3 * uplift:.3f} mm"))
     lines.append(f"{run['steps']} steps of {run['dt']:g} s, {run['simulated_time_s']:.3f} s simulated in "
                  f"{run['wall_time_s']:.2f} s wall ({run['solver']} solver)")
     return "\n".join(line for line in lines if line is not None)

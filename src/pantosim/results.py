@@ -129,7 +129,10 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
     in_window = (position >= x0) & (position <= x1)
     pantographs = []
     for row, (name, panto) in enumerate(zip(names, case.pantographs)):
-        stats = force_statistics(force[row, in_window[row]], filtered[row, in_window[row]])
+        if in_window[row].any():
+            stats = force_statistics(force[row, in_window[row]], filtered[row, in_window[row]])
+        else:  # a partial result (Simulator.result before the window): no statistics yet
+            stats = dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
         pantographs.append({"name": name, "model": panto.model, **stats})
     supports = system.catenary.support_x
     support_window = (supports >= x0) & (supports <= x1)
