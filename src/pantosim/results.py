@@ -43,7 +43,7 @@ DESCRIPTIONS = {
     "contact_force": "penalty contact force (for a moving-force pantograph, the applied force)",
     "contact_force_filtered": "contact force low-pass filtered for the statistics",
     "head_displacement": "height z of the pantograph head (NaN for a moving force)",
-    "wire_height": "height z of the contact surface at the contact point",
+    "wire_height": "height z of the contact surface at the contact point (the mean over a head's strips)",
     "probe_displacement": "vertical displacement from the static equilibrium (z up)",
     "support_uplift_max": "largest upward displacement of the suspension point over the run",
     "speed": "train speed",
