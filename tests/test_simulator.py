@@ -220,3 +220,17 @@ def test_a_partial_result_before_the_window_has_no_statistics():
     from pantosim.cli import format_summary
 
     assert "—" in format_summary(partial.summary)
+
+
+@pytest.mark.parametrize("solver", ["modal", "direct"])
+def test_inputs_set_before_the_first_step_restart_from_scratch(solver):
+    # the static start is solved again under the new input; nothing of the first start may remain
+    # (HHT carries the last step's loads, and the support maxima include step 0)
+    run = {"speed_kmh": 100.0, "dt": 5e-4, "skip_spans": 1, "integrator": "hht"}
+    level = line(n_spans=4, support_height_deviations=None)
+    driven = Simulator(make_case(level, two_pantographs(), run), solver=solver)
+    driven.set_base("trailing", -3e-2)  # lowered far: its static state differs much from the first start
+    driven.advance()
+    tabled = make_case(level, [two_pantographs()[0], {**two_pantographs()[1],
+                                                      "base_motion": {"table": [[0.0, -3e-2], [9.0, -3e-2]]}}], run)
+    assert_same(histories(simulate(tabled, solver=solver)), histories(driven.result()))

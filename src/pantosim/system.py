@@ -74,7 +74,6 @@ class System:
     chain_mass: np.ndarray  # (d, d) kg, block diagonal over the chains
     chain_damping: np.ndarray  # (d, d) N·s/m
     chain_stiffness: np.ndarray  # (d, d) N/m
-    heads: np.ndarray  # (P,) block DOF of each head
     lowest: np.ndarray  # (P,) block DOF of each lowest mass
     rows: Rows
     probe_x: np.ndarray  # (Q,) m
@@ -159,7 +158,7 @@ def build_system(case: Case) -> System:
     catenary = build_catenary(case.catenary)
     lumped = [p for p in case.pantographs if p.model == "lumped"]
     moving = [p for p in case.pantographs if p.model == "force"]
-    blocks_m, blocks_c, blocks_k, heads, lowest = [], [], [], [], []
+    blocks_m, blocks_c, blocks_k, lowest = [], [], [], []
     names, owner, collector, offset, stiffness = [], [], [], [], []
     d = 0
     for index, p in enumerate(lumped):
@@ -167,7 +166,6 @@ def build_system(case: Case) -> System:
         blocks_m.append(m)
         blocks_c.append(c)
         blocks_k.append(k)
-        heads.append(d)
         lowest.append(d + len(p.masses) - 1)
         for s, strip in enumerate(p.strips):
             names.append(p.name if len(p.strips) == 1 else f"{p.name}/strip{s + 1}")
@@ -191,7 +189,7 @@ def build_system(case: Case) -> System:
 
     return System(case=case, catenary=catenary, lumped=lumped, moving_forces=moving,
                   chain_mass=block(blocks_m), chain_damping=block(blocks_c), chain_stiffness=block(blocks_k),
-                  heads=np.array(heads, dtype=np.int64), lowest=np.array(lowest, dtype=np.int64), rows=rows,
+                  lowest=np.array(lowest, dtype=np.int64), rows=rows,
                   probe_x=probe_x, probe_dofs=probe_dofs.reshape(-1, POINT_DOFS),
                   probe_weights=probe_weights.reshape(-1, POINT_DOFS), rest=np.zeros(len(lumped)),
                   working_height=np.zeros(len(lumped)))
@@ -216,9 +214,8 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     (K = Σ k_r), where rise_r is the static rise of the contact surface under every
     pantograph's F0 (shared among its strips by stiffness) and the moving forces.
     ``static_rise(dofs, weights, forces)`` is the solver's static response, (S, N, 4) ×
-    (S, N) -> (S, N), so that its own model of the catenary sets the height. The surface is
-    averaged over every step (wear varies on a short wavelength); the smooth static rise is
-    sampled, COMPLIANCE_SAMPLES per pantograph, and so is the smooth static height; the
+    (S, N) -> (S, N), so that its own model of the catenary sets the height. The smooth parts,
+    static rise and static height, are sampled (COMPLIANCE_SAMPLES per pantograph); the
     irregularities (wear, on a short wavelength) are averaged over every step. The mean uplift
     (N) is the time mean of F0(v).
     """
@@ -228,9 +225,9 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     rows, case = system.rows, system.case
     x0, x1 = case.window
     offsets = np.array([p.offset for p in system.lumped])
-    share = rows.stiffness[:rows.moving] / np.bincount(rows.pantograph[:rows.moving],
-                                                       rows.stiffness[:rows.moving])[rows.pantograph[:rows.moving]]
-    owner = rows.pantograph[:rows.moving]
+    owner, row_offset = rows.pantograph[:rows.moving], rows.offset[:rows.moving]
+    total_stiffness = np.bincount(owner, rows.stiffness[:rows.moving])  # K of each head, N/m
+    share = rows.stiffness[:rows.moving] / total_stiffness[owner]
     membership = (owner[:, None] == np.arange(n_p)[None, :]) * share[:, None]  # (R, P): Σ over a head's rows
     first_in, last_in = _window_steps(trajectory, n_steps, system.dt, offsets, x0, x1)
     irregularity, mean_uplift = np.zeros(n_p), np.zeros(n_p)
@@ -239,8 +236,7 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
         for first in range(first_in[p], last_in[p] + 1, 65536):
             t = np.arange(first, min(last_in[p] + 1, first + 65536)) * system.dt
             x = trajectory.position(t)
-            irregularity[p] += (system.catenary.irregularity(x[:, None] + rows.offset[None, :rows.moving][:, own])
-                                @ share[own]).sum()
+            irregularity[p] += (system.catenary.irregularity(x[:, None] + row_offset[own]) @ share[own]).sum()
             mean_uplift[p] += entry.uplift.force(3.6 * trajectory.speed(t)).sum()
     count = last_in - first_in + 1
     irregularity /= count
@@ -252,12 +248,12 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     t = samples * system.dt
     x = trajectory.position(t)
     speed_kmh = 3.6 * trajectory.speed(t)
-    points = np.concatenate([x[:, None] + rows.offset[None, :rows.moving],
+    points = np.concatenate([x[:, None] + row_offset,
                              x[:, None] + np.array([p.offset for p in system.moving_forces]).reshape(1, -1)], axis=1)
     dofs, weights = system.catenary.locate(points)
     static = system.catenary.static_height(points[:, :rows.moving])
     f0 = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])
-    forces = np.concatenate([f0[:, rows.pantograph[:rows.moving]] * share,
+    forces = np.concatenate([f0[:, owner] * share,
                              np.column_stack([p.uplift.force(speed_kmh) for p in system.moving_forces])
                              if system.moving_forces else np.zeros((len(t), 0))], axis=1)
     rise = static_rise(dofs, weights, forces)[:, :rows.moving] + static
@@ -266,7 +262,6 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     for p in range(n_p):
         keep = (samples >= first_in[p]) & (samples <= last_in[p])
         mean_rise[p] = _step_mean(samples[keep], weighted_rise[keep, p])
-    total_stiffness = np.bincount(rows.pantograph[:rows.moving], rows.stiffness[:rows.moving])
     return irregularity + mean_rise + mean_uplift / total_stiffness, mean_uplift
 
 
@@ -274,6 +269,7 @@ def _window_steps(trajectory: Trajectory, n_steps: int, dt: float, offsets, x0: 
     """First and last step at which each point at ``offsets`` from the train lies in [x0, x1]
     (the train only moves forward, so these steps are contiguous), as the statistics count them."""
     first, last = np.zeros(len(offsets), dtype=np.int64), np.zeros(len(offsets), dtype=np.int64)
+
     def inside(step, offset):
         return x0 <= float(trajectory.position(step * dt)) + offset <= x1
 

@@ -104,15 +104,6 @@ class State(NamedTuple):
     support_max: np.ndarray  # (S,) running maxima of the support displacement, m
 
 
-class Outputs(NamedTuple):
-    """Per-step results of a chunk."""
-
-    gap: np.ndarray  # (n, R) m
-    collector: np.ndarray  # (n, R) m, height of each row's collector (0 for fixed rows)
-    force_wire: np.ndarray  # (n, F) m
-    probe: np.ndarray  # (n, Q) m
-
-
 class Work(NamedTuple):
     """Scratch arrays."""
 
@@ -195,8 +186,9 @@ def _residual_pair(band, dofs, weights, i, a, b):
 @njit(cache=True, fastmath=FASTMATH)
 def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     """Advance the steps of a chunk; the chunk's step i is the run's step first + i (its
-    geometry and loads are row i of the chunk arrays). Returns −1, or the index i at which the
-    run diverged (non-finite or runaway values, or an active set that did not settle)."""
+    geometry and loads are row i of the chunk arrays; ``out`` is a ``history.ChunkOutputs``).
+    Returns −1, or the index i at which the run diverged (non-finite or runaway values, or an
+    active set that did not settle)."""
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface = rows

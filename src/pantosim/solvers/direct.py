@@ -50,10 +50,14 @@ class Stepper:
         effective = it.mass_factor * self.mass + it.damping_factor * self.damping + it.stiffness_factor * self.stiffness
         self._factor = BandedCholesky(effective)
         self._kappa = it.stiffness_factor * system.rows.stiffness
-        n, n_r = self.mass.shape[0], system.rows.count
-        self._state = _State(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
-                             np.ones(n_r, dtype=np.bool_), np.where(cat.support_dofs >= 0, -np.inf, 0.0))
-        self.info = {"n_dofs": int(n)}
+        self._state = self._fresh_state()
+        self.info = {"n_dofs": int(self.mass.shape[0])}
+
+    def _fresh_state(self) -> _State:
+        n = self.mass.shape[0]
+        return _State(np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n),
+                      np.ones(self.system.rows.count, dtype=np.bool_),
+                      np.where(self.system.catenary.support_dofs >= 0, -np.inf, 0.0))
 
     @property
     def support_max(self) -> np.ndarray:
@@ -106,6 +110,7 @@ class Stepper:
 
     def start(self, chunk: Chunk) -> ChunkOutputs:
         """The static equilibrium at the chunk's step, with the contact active set resolved."""
+        self._state = self._fresh_state()
         s, state = self.system, self._state
         out = ChunkOutputs.allocate(1, s.rows.count, chunk.force_values.shape[1], len(s.probe_x))
         g = self._vectors(chunk, 0)

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclass(eq=False)
-class ChunkOutputs:
-    """Per-step outputs of a chunk of steps. Heights in m (z up)."""
+class ChunkOutputs(NamedTuple):
+    """Per-step outputs of a chunk of steps (the compiled kernel fills them as they are).
+    Heights in m (z up)."""
 
     gap: np.ndarray  # (n, R) contact-row gaps (penetration), m
     collector: np.ndarray  # (n, R) height of each row's collector (the head), 0 for fixed rows
@@ -42,13 +43,11 @@ class History:
             if first >= steps:
                 break
             n = min(len(x), steps - first)
-            kept.append((first, x[:n], v[:n], ChunkOutputs(out.gap[:n], out.collector[:n], out.force_wire[:n],
-                                                           out.probe[:n])))
+            kept.append((first, x[:n], v[:n], ChunkOutputs(*(array[:n] for array in out))))
         self.chunks = kept
 
     def joined(self) -> tuple[np.ndarray, np.ndarray, ChunkOutputs]:
         """train_x (n,), speed (n,) and the outputs of every step so far, concatenated."""
         outs = [c[3] for c in self.chunks]
         return (np.concatenate([c[1] for c in self.chunks]), np.concatenate([c[2] for c in self.chunks]),
-                ChunkOutputs(*(np.concatenate([getattr(o, name) for o in outs])
-                               for name in ("gap", "collector", "force_wire", "probe"))))
+                ChunkOutputs(*(np.concatenate(arrays) for arrays in zip(*outs))))

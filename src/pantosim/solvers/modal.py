@@ -57,12 +57,10 @@ class Stepper:
         self._fixed = _kernel.Fixed(np.ascontiguousarray(probe_rows.T), np.ascontiguousarray(probe_res.T),
                                     np.ascontiguousarray(phi[supports[self._free_supports]].T),
                                     np.ascontiguousarray(support_res.T))
-        m, d, n_r = len(freqs), system.chain_dofs, system.rows.count
-        self._state = _kernel.State(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
-                                    np.zeros(m), np.zeros(d), np.ones(n_r, dtype=np.bool_),
-                                    np.full(len(self._free_supports), -np.inf))
-        self._work = _kernel.allocate_work(m, d, n_r, len(system.moving_forces), len(self._free_supports),
-                                           len(system.probe_x))
+        m, n_r = len(freqs), system.rows.count
+        self._state = self._fresh_state()
+        self._work = _kernel.allocate_work(m, system.chain_dofs, n_r, len(system.moving_forces),
+                                           len(self._free_supports), len(system.probe_x))
         self._dynamic = self._operators(integrator.mass_factor, integrator.velocity_factor,
                                         integrator.damping_factor, integrator.stiffness_factor)
         self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff), "highest_mode_hz": float(freqs[-1]),
@@ -87,6 +85,12 @@ class Stepper:
         modes = _kernel.Modes(self._phi, inv_s, self._omega2, self._cmod, self._band)
         return coef, modes, _kernel.Chain(inv_sp, tq, tv, ta)
 
+    def _fresh_state(self) -> _kernel.State:
+        m, d = len(self._omega2), self.system.chain_dofs
+        return _kernel.State(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
+                             np.zeros(m), np.zeros(d), np.ones(self.system.rows.count, dtype=np.bool_),
+                             np.full(len(self._free_supports), -np.inf))
+
     @property
     def support_max(self) -> np.ndarray:
         out = np.where(self.system.catenary.support_dofs >= 0, -np.inf, 0.0)
@@ -104,6 +108,7 @@ class Stepper:
 
     def start(self, chunk: Chunk) -> ChunkOutputs:
         """Step 0: the static equilibrium, a step with no inertia or damping and S = K."""
+        self.set_state(self._fresh_state())
         return self._run(chunk, self._operators(0.0, 0.0, 0.0, 1.0), timed=False)
 
     def advance(self, chunk: Chunk) -> ChunkOutputs:
@@ -117,10 +122,9 @@ class Stepper:
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         loads = _kernel.Loads(chunk.force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
                               chunk.pantograph_load, response)
-        kernel_out = _kernel.Outputs(out.gap, out.collector, out.force_wire, out.probe)
         started = time.perf_counter()
-        failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, self._fixed, self._state,
-                                   kernel_out, self._work)
+        failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, self._fixed, self._state, out,
+                                   self._work)
         if timed:
             self.info["loop_time_s"] += time.perf_counter() - started
         if failed >= 0:
