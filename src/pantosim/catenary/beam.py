@@ -1,4 +1,5 @@
-"""Euler–Bernoulli beam element with cubic Hermite shape functions (two DOFs per node: w, θ).
+"""Euler–Bernoulli beam element with cubic Hermite shape functions (two DOFs per node: w, θ);
+the shape functions themselves are evaluated, compiled, in ``_mesh.hermite_locate``.
 
 All functions are vectorised over elements or evaluation points.
 """
@@ -6,19 +7,6 @@ All functions are vectorised over elements or evaluation points.
 from __future__ import annotations
 
 import numpy as np
-
-
-def shape_functions(xi: np.ndarray, h: float) -> np.ndarray:
-    """Hermite cubics at local coordinates ``xi`` ∈ [0, 1] on an element of length ``h`` (m).
-
-    Returns an array (..., 4) of weights on (w_a, θ_a, w_b, θ_b).
-    """
-    xi = np.asarray(xi, dtype=float)
-    xi2, xi3 = xi * xi, xi * xi * xi
-    return np.stack(
-        [1 - 3 * xi2 + 2 * xi3, h * (xi - 2 * xi2 + xi3), 3 * xi2 - 2 * xi3, h * (xi3 - xi2)],
-        axis=-1,
-    )
 
 
 def stiffness(bending_stiffness: float, h) -> np.ndarray:

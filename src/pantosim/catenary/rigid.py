@@ -70,8 +70,7 @@ class RigidCatenaryModel:
 
     def static_height(self, x: np.ndarray) -> np.ndarray:
         """Static height z0 of the bar at ``x`` under self-weight and support deviations, m."""
-        full, weights = self._locate_full(x)
-        return (weights * self.static_profile[full]).sum(axis=-1)
+        return self._points(x)[2]
 
     def irregularity(self, x: np.ndarray) -> np.ndarray:
         """Wear of the contact surface (raising it), m."""
@@ -84,21 +83,17 @@ class RigidCatenaryModel:
 
     def geometry(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``locate(x)`` and ``surface_height(x)`` at once, locating each point once."""
+        dofs, weights, static = self._points(x)
+        return dofs, weights, static + self.irregularity(x)
+
+    def _points(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Dynamic DOFs, weights and static height at ``x``, in one compiled pass."""
         x = np.asarray(x, dtype=float)
         flat = np.ascontiguousarray(x.ravel())
         dofs, weights, height = np.empty((flat.size, 4), dtype=np.int64), np.empty((flat.size, 4)), np.empty(flat.size)
-        bad = hermite_points(self.nodes, self.dynamic_index, self.static_profile, flat, dofs, weights, height)
-        if bad >= 0:
-            raise OutsideStructure(f"x = {flat[bad]:g} m lies off the bar [{self.nodes[0]:g}, {self.nodes[-1]:g}] m")
-        height = height.reshape(x.shape)
-        wear = self.params.wear
-        if wear is not None:
-            height = height + wear_profile(x, wear.amplitude, wear.wavelength)
-        return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height
-
-    def _locate_full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        element, weights = _locate(x, self.nodes)
-        return 2 * element[..., None] + np.arange(4), weights
+        _check_on_bar(hermite_points(self.nodes, self.dynamic_index, self.static_profile, flat, dofs, weights, height),
+                      flat, self.nodes)
+        return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height.reshape(x.shape)
 
 
 def build(params) -> RigidCatenaryModel:
@@ -182,10 +177,14 @@ def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float)
     flat = np.ascontiguousarray(x.ravel())
     element, weights = np.empty(flat.shape, dtype=np.int64), np.empty((flat.size, 4))
-    bad = hermite_locate(nodes, flat, element, weights)
-    if bad >= 0:
-        raise OutsideStructure(f"x = {flat[bad]:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
+    _check_on_bar(hermite_locate(nodes, flat, element, weights), flat, nodes)
     return element.reshape(x.shape), weights.reshape((*x.shape, 4))
+
+
+def _check_on_bar(bad: int, x: np.ndarray, nodes: np.ndarray) -> None:
+    """Raise OutsideStructure for the position a compiled location reported off the bar."""
+    if bad >= 0:
+        raise OutsideStructure(f"x = {x[bad]:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
 
 
 def support_heights(params) -> np.ndarray:
