@@ -160,26 +160,36 @@ def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev):
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _residual_pair(band, dofs, weights, i, a, b):
-    """N_aᵀ G N_b at step i: the left-out modes' static flexibility between rows a and b (m/N),
-    read from the band, zero beyond it. (Caching the 4×4 block per element pair was slower:
-    the rarely taken refresh branch cost more than the band reads it saved.)"""
+    """N_aᵀ G N_b at step i between rows a and b of one set of points (m/N)."""
+    return _residual_between(band, dofs, weights, a, dofs, weights, b, i)
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _residual_between(band, dofs_a, weights_a, a, dofs_b, weights_b, b, i):
+    """N_aᵀ G N_b at step i: the left-out modes' static flexibility between point a of one set
+    and point b of another (m/N), read from the band, zero beyond it. (Caching the 4×4 block
+    per element pair was slower: the rarely taken refresh branch cost more than the band reads
+    it saved.)"""
     half = band.shape[1] // 2
-    b0, b1, b2, b3 = dofs[i, b, 0], dofs[i, b, 1], dofs[i, b, 2], dofs[i, b, 3]
-    if b0 - dofs[i, a, 3] > half or dofs[i, a, 0] - b3 > half:  # farther apart than the band
+    b0, b1, b2, b3 = dofs_b[i, b, 0], dofs_b[i, b, 1], dofs_b[i, b, 2], dofs_b[i, b, 3]
+    lo, hi = min(b0, b1, b2, b3), max(b0, b1, b2, b3)  # held DOFs read as 0: not always in order
+    a_lo = min(dofs_a[i, a, 0], dofs_a[i, a, 1], dofs_a[i, a, 2], dofs_a[i, a, 3])
+    a_hi = max(dofs_a[i, a, 0], dofs_a[i, a, 1], dofs_a[i, a, 2], dofs_a[i, a, 3])
+    if lo - a_hi > half or a_lo - hi > half:  # farther apart than the band
         return 0.0
-    u0, u1, u2, u3 = weights[i, b, 0], weights[i, b, 1], weights[i, b, 2], weights[i, b, 3]
+    u0, u1, u2, u3 = weights_b[i, b, 0], weights_b[i, b, 1], weights_b[i, b, 2], weights_b[i, b, 3]
     total = 0.0
     for k in range(4):
-        da = dofs[i, a, k]
-        if abs(b0 - da) <= half and abs(b3 - da) <= half:  # the usual case: all four in the band
+        da = dofs_a[i, a, k]
+        if hi - da <= half and da - lo <= half:  # the usual case: all four in the band
             base = half - da
-            total += weights[i, a, k] * (u0 * band[da, b0 + base] + u1 * band[da, b1 + base]
-                                         + u2 * band[da, b2 + base] + u3 * band[da, b3 + base])
+            total += weights_a[i, a, k] * (u0 * band[da, b0 + base] + u1 * band[da, b1 + base]
+                                           + u2 * band[da, b2 + base] + u3 * band[da, b3 + base])
         else:
             for idx in range(4):
-                offset = dofs[i, b, idx] - da
+                offset = dofs_b[i, b, idx] - da
                 if -half <= offset <= half:
-                    total += weights[i, a, k] * weights[i, b, idx] * band[da, offset + half]
+                    total += weights_a[i, a, k] * weights_b[i, b, idx] * band[da, offset + half]
     return total
 
 
@@ -343,21 +353,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 def _residual_point(band, pdofs, pweights, i, point, rdofs, rweights, force, fvalues):
     """The left-out modes' static deflection at moving force ``point`` under the row forces and
     every moving force (quasi-static, m)."""
-    half = band.shape[1] // 2
     total = 0.0
-    for k in range(4):
-        da = pdofs[i, point, k]
-        wa = pweights[i, point, k]
-        for r in range(rdofs.shape[1]):
-            for idx in range(4):
-                offset = rdofs[i, r, idx] - da
-                if -half <= offset <= half:
-                    total += wa * rweights[i, r, idx] * force[r] * band[da, offset + half]
-        for f in range(pdofs.shape[1]):
-            for idx in range(4):
-                offset = pdofs[i, f, idx] - da
-                if -half <= offset <= half:
-                    total += wa * pweights[i, f, idx] * fvalues[i, f] * band[da, offset + half]
+    for r in range(rdofs.shape[1]):
+        total += force[r] * _residual_between(band, pdofs, pweights, point, rdofs, rweights, r, i)
+    for f in range(pdofs.shape[1]):
+        total += fvalues[i, f] * _residual_between(band, pdofs, pweights, point, pdofs, pweights, f, i)
     return total
 
 
