@@ -478,8 +478,7 @@ def _resolve_presets(data: dict) -> dict:
     if isinstance(pantographs, list):
         for i, panto in enumerate(pantographs):
             if isinstance(panto, dict) and "preset" in panto:
-                label = panto.get("name") if isinstance(panto.get("name"), str) else f"[{i}]"
-                base = _preset("pantographs", panto["preset"], f"pantographs.{label}.preset".replace(".[", "["))
+                base = _preset("pantographs", panto["preset"], _dotted(("pantographs", i, "preset"), data))
                 base["preset"] = base.pop("name")
                 pantographs[i] = _merge(base, {k: v for k, v in panto.items() if k != "preset"})
     return data
