@@ -124,8 +124,10 @@ BAD = {
                                "run.speed_profile", "increase strictly"),
     "half a harmonic": (replace("offset = -9.0", "offset = -9.0\nbase_motion = { amplitude = 1e-3 }"),
                         "pantographs.trailing.base_motion", "needs both amplitude and frequency_hz"),
-    "cut-off below the first mode": (replace("dt = 5e-4", "dt = 5e-4\nmode_cutoff_hz = 0.01"), "run.mode_cutoff_hz",
-                                     "no catenary mode lies below"),
+    "cut-off below the first mode": (VALID.replace('preset = "DSA380"', 'model = "force"').replace(
+        "dt = 5e-4", "dt = 5e-4\nmode_cutoff_hz = 0.01"), "run.mode_cutoff_hz", "no catenary mode lies below"),
+    "cut-off below the contact frequency": (replace("dt = 5e-4", "dt = 5e-4\nmode_cutoff_hz = 10"),
+                                            "run.mode_cutoff_hz", "the modal solver cannot follow the contact"),
     "unknown catenary type": (replace('preset = "seed-ac-rigid"', 'preset = "seed-ac-rigid"\ntype = "flexi"'),
                               "catenary", "unknown type 'flexi'"),
     "not toml": (VALID + "\n[run\n", None, "not valid TOML"),

@@ -14,14 +14,21 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from . import presets
 from .errors import CaseError
 
-PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+# Strict scalars: a boolean or a string is never taken for a number (``speed_kmh = true`` is an
+# error, not 1 km/h); an integer is a valid float. Lists still validate into tuples.
+FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[FiniteFloat, Field(gt=0)]
+NonNegativeFloat = Annotated[FiniteFloat, Field(ge=0)]
+Count = Annotated[int, Strict(), Field(ge=0)]
+Flag = Annotated[bool, Strict()]
+Text = Annotated[str, Strict()]
+MAX_SPEED_KMH = 1000.0  # beyond any railway (the wheel-on-rail record is 574.8 km/h)
+Speed = Annotated[PositiveFloat, Field(le=MAX_SPEED_KMH)]  # km/h
 EndCondition = Literal["free", "pinned", "clamped"]
 
 
@@ -60,19 +67,19 @@ class RigidCatenary(_Strict):
 
     type: Literal["rigid"] = "rigid"
     span: PositiveFloat  # m, distance between suspensions
-    n_spans: Annotated[int, Field(ge=1)]
+    n_spans: Annotated[Count, Field(ge=1)]
     bending_stiffness: PositiveFloat  # N·m² (EI)
     mass_per_length: PositiveFloat  # kg/m (ρA)
     element_length: PositiveFloat = 0.1  # m, target finite-element length
     ends: EndCondition | tuple[EndCondition, EndCondition] = "free"
-    gravity: bool = True
+    gravity: Flag = True
     rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
     suspension: Suspension
     point_masses: list[PointMasses] = []
     wear: Wear | None = None
     support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
     support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
-    seed: int = 0  # seeds the random support heights (a study's replicates vary it)
+    seed: Annotated[Count, Field(lt=2**63)] = 0  # seeds the random support heights (a study's replicates vary it)
 
     @property
     def length(self) -> float:
@@ -91,6 +98,18 @@ class RigidCatenary(_Strict):
     def window(self, skip_spans: int) -> tuple[float, float]:
         """The line less ``skip_spans`` spans at each end, m."""
         return skip_spans * self.span, self.length - skip_spans * self.span
+
+    def size(self, cutoff_hz: float) -> dict[str, int]:
+        """What the model will hold, known before it is built: DOFs, supports, lumped masses
+        and (an over-estimate of) the modes below ``cutoff_hz``: the bar's bending modes up to
+        wavenumber (ω²ρA/EI)^¼, plus one per suspension."""
+        per_span = max(1, math.ceil(self.span / self.element_length - 1e-9))
+        masses = sum(1 if pm.every is None else math.floor(max(self.length - pm.offset, 0.0) / pm.every) + 1
+                     for pm in self.point_masses)
+        wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
+        dofs = 2 * (per_span * self.n_spans + 1)
+        modes = min(dofs, int(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
+        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes}
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
@@ -152,7 +171,7 @@ class BaseMotion(_Strict):
 class Pantograph(_Strict):
     """A lumped-mass chain (head first) or a moving constant force (``model = "force"``)."""
 
-    name: str
+    name: Text
     offset: FiniteFloat = 0.0  # m, position in the train: leading 0, trailing −spacing
     model: Literal["lumped", "force"] = "lumped"
     masses: list[PositiveFloat] | None = None  # kg, head first
@@ -198,15 +217,15 @@ class Contact(_Strict):
 class Run(_Strict):
     """How to run: speed, time step, solver, window and probes."""
 
-    speed_kmh: PositiveFloat | None = None  # constant speed, km/h
-    speed_profile: list[tuple[FiniteFloat, PositiveFloat]] | None = None  # [[x m, km/h], ...]
+    speed_kmh: Speed | None = None  # constant speed, km/h
+    speed_profile: list[tuple[FiniteFloat, Speed]] | None = None  # [[x m, km/h], ...]
     dt: PositiveFloat = 1e-4  # s
     solver: Literal["direct", "modal"] = "modal"
     integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
-    hht_alpha: Annotated[float, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05
+    hht_alpha: Annotated[FiniteFloat, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05
     start: FiniteFloat | None = None  # m, leading pantograph's x at the first step
     end: FiniteFloat | None = None  # m, leading pantograph's x at the last step
-    skip_spans: Annotated[int, Field(ge=0)] = 2  # spans dropped from statistics at each end
+    skip_spans: Count = 2  # spans dropped from statistics at each end
     probes: list[FiniteFloat] = []  # m, x of displacement probes
     filter_hz: PositiveFloat = 20.0  # low-pass cut-off for statistics (EN 50317/50318)
     mode_cutoff_hz: PositiveFloat = 150.0  # modal solver: keep catenary modes up to here, Hz
@@ -243,8 +262,8 @@ CatenarySection = Annotated[Union[RigidCatenary], Field(discriminator="type")]  
 class Case(_Strict):
     """A complete, validated case."""
 
-    title: str = ""
-    description: str = ""
+    title: Text = ""
+    description: Text = ""
     catenary: CatenarySection
     pantographs: list[Pantograph] = Field(min_length=1)
     contact: Contact = Contact()
@@ -290,23 +309,66 @@ def load_case(path: str | Path, overrides: list[str] | dict[str, Any] | None = N
     strings) or a mapping of dotted keys to values. Raises CaseError naming file, key, reason.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise CaseError(f"cannot read the file ({err.strerror})", file=str(path)) from None
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise CaseError(f"not valid TOML: {err}", file=str(path)) from None
+    raw = read_toml(path)
     try:
         return case_from_dict(raw, overrides)
     except CaseError as err:
         raise err.located(str(path)) from None
 
 
+MAX_FILE_BYTES = 16 * 2**20  # far above any case or study; a bigger file is not one
+MAX_DEPTH = 16  # tables and arrays nested deeper than this are not a case
+
+
+def read_toml(path: Path, *, key: str | None = None, what: str = "the file") -> dict[str, Any]:
+    """Parse a TOML file, refusing what is not UTF-8 text, too large or nested too deeply
+    (CaseError naming ``path``, or ``key`` when given)."""
+    def fail(reason: str) -> CaseError:
+        return CaseError(reason, key=key) if key else CaseError(reason, file=str(path))
+
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise fail(f"{what} is {size / 2**20:.0f} MiB; a case or study file is at most "
+                       f"{MAX_FILE_BYTES / 2**20:.0f} MiB")
+        data = path.read_bytes()
+    except OSError as err:
+        raise fail(f"cannot read {what} {str(path)!r} ({err.strerror})") from None
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\x00" in data:
+        raise fail(f"{what} is not UTF-8 text (binary, or UTF-16); save it as UTF-8")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise fail(f"{what} is not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r}); "
+                   "save it as UTF-8") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise fail(f"{what} is not valid TOML: {err}") from None
+    except RecursionError:
+        raise fail(f"{what} nests tables or arrays more than {MAX_DEPTH} levels deep") from None
+    if _depth(raw) > MAX_DEPTH:
+        raise fail(f"{what} nests tables or arrays more than {MAX_DEPTH} levels deep")
+    return raw
+
+
+def _depth(value: Any) -> int:
+    """How deeply tables and arrays nest in parsed TOML (iterative: no recursion limit)."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        node, level = stack.pop()
+        if isinstance(node, dict | list):
+            deepest = max(deepest, level + 1)
+            if level + 1 <= MAX_DEPTH:
+                stack.extend((child, level + 1) for child in (node.values() if isinstance(node, dict) else node))
+    return deepest
+
+
 def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | None = None) -> Case:
     """Validate a case given as plain data (the parsed TOML). Every problem found is reported
     in one CaseError, each with its key (pantographs named, as overrides address them)."""
+    if _depth(raw) > MAX_DEPTH or _depth(_parse_overrides(overrides)) > MAX_DEPTH:
+        raise CaseError(f"the case nests tables or arrays more than {MAX_DEPTH} levels deep")
     data = copy.deepcopy(raw)
     _name_pantographs(data)  # first, so that overrides may address pantographs by name
     for key, value in _parse_overrides(overrides).items():
@@ -427,6 +489,8 @@ def parse_value(text: str) -> Any:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise CaseError(f"the value nests arrays or tables more than {MAX_DEPTH} levels deep", key="--set") from None
 
 
 def _set_dotted(data: dict, key: str, value: Any) -> None:
@@ -560,11 +624,10 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
         if x in seen:
             problems.append((f"run.probes[{i}]", f"probe at {x} m is given twice"))
         seen.add(x)
-    slowest = run.speed_kmh if run.speed_profile is None else min(v for _, v in run.speed_profile)
-    steps = (end - start) / (slowest / 3.6 * run.dt)
-    if steps > 5e7:
-        problems.append(("run.dt", f"the run would take up to {math.ceil(steps):.3g} steps; choose a larger dt "
-                                   "or a shorter run"))
+    if not problems:
+        from .estimate import budget_problems
+
+        problems += budget_problems(case)
     if run.filter_hz >= 0.5 / run.dt:
         problems.append(("run.filter_hz", f"filter_hz {run.filter_hz} must be below the Nyquist frequency "
                                           f"{0.5 / run.dt} Hz"))

@@ -58,6 +58,8 @@ def run(case_file, out_dir, overrides, solver, quiet):
         result = _with_progress(lambda progress: simulate(case, solver=solver, progress=progress), quiet)
     except CaseError as err:
         raise err.located(str(case_file)) from None
+    for warning in result.summary["warnings"]:
+        click.echo(f"warning: {case_file}: {warning}", err=True)
     paths = result.save(out_dir)
     click.echo(format_summary(result.summary))
     click.echo(f"results written to {paths['netcdf'].parent}/")

@@ -20,9 +20,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
 from .case import Case
+from .errors import CaseError
+from .estimate import budget_problems
 from .integrators import from_case
+from .sanity import sanity
 from .solvers import get_solver
 from .solvers.history import History
 from .system import build_system, working_heights
@@ -56,6 +60,22 @@ class Simulator:
         started = time.perf_counter()
         self.case = case
         self.solver_name = solver or case.run.solver
+        refusals, warnings = sanity(case, self.solver_name)
+        refusals += budget_problems(case, self.solver_name)
+        if refusals:
+            raise CaseError.of(refusals)
+        self.warnings = [f"{key}: {reason}" for key, reason in warnings]
+        try:
+            self._prepare(case)
+        except (np.linalg.LinAlgError, ArpackError, ArpackNoConvergence, FloatingPointError) as err:
+            raise CaseError(f"the model cannot be solved numerically ({type(err).__name__}: {err}); check the "
+                            "magnitudes of its stiffnesses and masses", key="catenary") from None
+        self._progress = progress
+        self._start()
+        self._wall = time.perf_counter() - started
+
+    def _prepare(self, case: Case) -> None:
+        """Assemble the system, the solver and the working heights."""
         self.system = build_system(case)
         self._trajectory = self.system.planned_trajectory()
         self._bases: list[BaseMotion] = self.system.base_motions()
@@ -63,9 +83,8 @@ class Simulator:
         self._stepper = get_solver(self.solver_name).Stepper(self.system, from_case(case.run))
         heights, uplifts = working_heights(self.system, self._trajectory, self.n_steps, self._stepper.static_rise)
         self.system.set_working_heights(heights, uplifts)
-        self._progress = progress
-        self._start()
-        self._wall = time.perf_counter() - started
+        if not (np.isfinite(heights).all() and np.isfinite(self.system.rest).all()):
+            raise FloatingPointError("the static working heights are not finite")
 
     def _start(self) -> None:
         """Step 0: the static equilibrium under the inputs as they stand."""
@@ -162,5 +181,7 @@ class Simulator:
         from .results import make_result
 
         info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall}
-        return make_result(self.system, self._history, self._stepper.support_max, solver=self.solver_name,
-                           wall_time=self._wall, extra_run=info)
+        result = make_result(self.system, self._history, self._stepper.support_max, solver=self.solver_name,
+                             wall_time=self._wall, extra_run=info)
+        result.summary["warnings"] = list(self.warnings)
+        return result

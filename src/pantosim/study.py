@@ -19,7 +19,6 @@ import json
 import os
 import shutil
 import tempfile
-import tomllib
 import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -31,8 +30,19 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ._atomic import current_umask, write_text_atomic
-from .case import Case, case_from_dict, schema_problems
+from .case import (
+    Case,
+    Count,
+    FiniteFloat,
+    NonNegativeFloat,
+    PositiveFloat,
+    Text,
+    case_from_dict,
+    read_toml,
+    schema_problems,
+)
 from .errors import CaseError
+from .sanity import sanity
 
 STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
 WORKER_RETRIES = 1  # resubmissions after a worker process died
@@ -42,10 +52,10 @@ class Criteria(BaseModel):
     """Current-collection quality criteria (EN 50367 / TSI ENE family, AC lines)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    max_std_ratio: Annotated[float, Field(gt=0)] = 0.3  # σ ≤ 0.3·Fm
-    min_stat_min: float = 0.0  # Fm − 3σ > this (N): no predicted contact loss
-    max_stat_max: Annotated[float, Field(gt=0)] = 350.0  # Fm + 3σ ≤ this (N), AC
-    max_contact_loss_pct: Annotated[float, Field(ge=0)] = 0.0  # simulated contact loss, %
+    max_std_ratio: PositiveFloat = 0.3  # σ ≤ 0.3·Fm
+    min_stat_min: FiniteFloat = 0.0  # Fm − 3σ > this (N): no predicted contact loss
+    max_stat_max: PositiveFloat = 350.0  # Fm + 3σ ≤ this (N), AC
+    max_contact_loss_pct: NonNegativeFloat = 0.0  # simulated contact loss, %
 
     def check(self, stats: dict) -> dict[str, bool]:
         """Which criteria one pantograph's statistics meet."""
@@ -61,13 +71,13 @@ class StudySpec(BaseModel):
     """The study file, validated."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    title: str = ""
-    base: str | dict[str, Any]
+    title: Text = ""
+    base: Text | dict[str, Any]
     sweep: dict[str, list[Any]] = {}
     mode: Literal["grid", "zip"] = "grid"
-    replicates: Annotated[int, Field(ge=1)] = 1
-    workers: Annotated[int, Field(ge=1)] | None = None
-    scheduler: str | None = None  # Dask scheduler address
+    replicates: Annotated[Count, Field(ge=1, le=100_000)] = 1
+    workers: Annotated[Count, Field(ge=1, le=1024)] | None = None
+    scheduler: Text | None = None  # Dask scheduler address
     criteria: Criteria = Criteria()
 
 
@@ -108,12 +118,7 @@ class StudyOutcome:
 def load_study(path: str | Path) -> Study:
     """Read and validate a study file and every case it expands to (errors name the key)."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise CaseError(f"cannot read the file ({err.strerror})", file=str(path)) from None
-    except tomllib.TOMLDecodeError as err:
-        raise CaseError(f"not valid TOML: {err}", file=str(path)) from None
+    raw = read_toml(path)
     try:
         return study_from_dict(raw, base_dir=path.parent, source=str(path))
     except CaseError as err:
@@ -135,6 +140,9 @@ def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") 
                 overrides["catenary.seed"] = replicate
             try:
                 case = case_from_dict(base, overrides)
+                refused, _ = sanity(case)  # refused before any case of the study runs
+                if refused:
+                    raise CaseError.of(refused)
             except CaseError as err:
                 where = ", ".join(f"{k} = {v!r}" for k, v in axes.items())
                 swept = any(key in axes for key, _ in err.problems)
@@ -149,20 +157,29 @@ def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") 
 def _base_case(spec: StudySpec, base_dir: Path) -> dict:
     if isinstance(spec.base, dict):
         return copy.deepcopy(spec.base)
-    path = base_dir / spec.base
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise CaseError(f"cannot read the base case {str(path)!r} ({err.strerror})", key="base") from None
-    except tomllib.TOMLDecodeError as err:
-        raise CaseError(f"the base case {str(path)!r} is not valid TOML: {err}", key="base") from None
+    return read_toml(base_dir / spec.base, key="base", what="the base case")
 
 
 def _sweep_points(spec: StudySpec) -> list[dict[str, Any]]:
     keys = list(spec.sweep)
+    problems = []
     for key, values in spec.sweep.items():
         if not values:
-            raise CaseError("needs at least one value", key=f"sweep.{key}")
+            problems.append((f"sweep.{key}", "needs at least one value"))
+        for value in values:
+            if not isinstance(value, int | float | str | bool):
+                problems.append((f"sweep.{key}", f"value {value!r} is not a number, string or boolean; sweep a "
+                                                 "key that holds one (a list-valued key cannot be an axis)"))
+        scalars = [repr(v) for v in values if isinstance(v, int | float | str | bool)]
+        repeated = sorted({v for v in scalars if scalars.count(v) > 1})
+        if repeated:
+            problems.append((f"sweep.{key}", f"value {', '.join(repeated)} is given twice; each point of an axis "
+                                             "must differ"))
+    if "catenary.seed" in spec.sweep and spec.replicates > 1:
+        problems.append(("sweep.catenary.seed", "replicates set catenary.seed to 0, 1, ...; sweep the seed or give "
+                                                "replicates, not both"))
+    if problems:
+        raise CaseError.of(problems)
     if spec.mode == "zip":
         lengths = {k: len(v) for k, v in spec.sweep.items()}
         if len(set(lengths.values())) > 1:

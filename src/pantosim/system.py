@@ -17,7 +17,7 @@ import scipy.linalg
 from . import pantograph as panto
 from .case import Case
 from .catenary import POINT_DOFS, build_catenary
-from .train import BaseMotion, Trajectory, base_motion, steps_until
+from .train import BaseMotion, Trajectory, base_motion, case_trajectory, steps_until
 
 COMPLIANCE_SAMPLES = 1000  # static-rise samples for the working height (error < 0.01 % of F0)
 SUPPORT_SAMPLE_S = 5e-4  # s, sampling interval of the support uplift (10 samples per 200 Hz cycle)
@@ -97,12 +97,7 @@ class System:
 
     def planned_trajectory(self) -> Trajectory:
         """The case's trajectory: constant speed or the speed profile, from run.start."""
-        run = self.case.run
-        start, _ = self.case.travel
-        if run.speed_profile is None:
-            return Trajectory.constant(start, run.speed)
-        profile = np.asarray(run.speed_profile, dtype=float)
-        return Trajectory.from_profile(start, profile[:, 0], profile[:, 1] / 3.6)
+        return case_trajectory(self.case)
 
     def planned_steps(self, trajectory: Trajectory) -> int:
         """Steps until the leading pantograph reaches run.end along ``trajectory``."""

@@ -80,6 +80,16 @@ def _gradient(x: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.diff(v) / np.diff(x) if len(x) > 1 else np.zeros(0)
 
 
+def case_trajectory(case) -> Trajectory:
+    """A case's trajectory: its constant speed or its speed profile, from its start."""
+    run = case.run
+    start, _ = case.travel
+    if run.speed_profile is None:
+        return Trajectory.constant(start, run.speed)
+    profile = np.asarray(run.speed_profile, dtype=float)
+    return Trajectory.from_profile(start, profile[:, 0], profile[:, 1] / 3.6)
+
+
 def steps_until(trajectory: Trajectory, end_x: float, dt: float) -> int:
     """Number of steps (the first at t = 0 included) until the train reaches ``end_x``."""
     return int(np.floor(trajectory.time_at(end_x) / dt * (1 + 1e-12))) + 1

@@ -1,0 +1,118 @@
+"""What a case will cost, known before anything is allocated: steps and bytes.
+
+The estimate counts the large arrays each stage holds at its peak (model matrices, modes and
+residual flexibility, the histories and the Result built from them), with the copies the
+stages make. It is meant to bound the case's own allocations from above; the interpreter and
+libraries (a few hundred MB) come on top. Cases above the limits are refused before they
+start. The limits are ``PANTOSIM_MAX_STEPS`` (steps) and ``PANTOSIM_MAX_MEMORY_GB`` (GB);
+set them in the environment to raise or lower them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from .modes import BAND_ENTRIES, DENSE_LIMIT
+from .train import case_trajectory, steps_until
+
+DEFAULT_MAX_STEPS = 5e7
+FLOAT = 8  # bytes
+SOLVE_BLOCK = 6 * 256  # banded solves take 256 load columns at a time, with their work copies
+
+
+@dataclass(frozen=True)
+class Footprint:
+    steps: int
+    dofs: int
+    modes: int
+    parts: dict[str, int]  # bytes, by the case key that drives them
+
+    @property
+    def bytes(self) -> int:
+        return sum(self.parts.values())
+
+    @property
+    def largest(self) -> str:
+        """The key behind the largest share of the memory."""
+        return max(self.parts, key=self.parts.get)
+
+    def describe(self) -> str:
+        return f"{self.steps:,} steps, {self.dofs:,} DOFs, about {self.bytes / 1e9:.3g} GB"
+
+
+def footprint(case, solver: str | None = None) -> Footprint:
+    """Steps and peak memory of running ``case`` with ``solver`` (default: the case's)."""
+    from .simulator import CHUNK_STEPS
+
+    solver = solver or case.run.solver
+    size = case.catenary.size(case.run.mode_cutoff_hz)
+    steps = steps_until(case_trajectory(case), case.travel[1], case.run.dt)
+    n, supports, probes = size["dofs"], size["supports"], len(case.run.probes)
+    lumped = [p for p in case.pantographs if p.model == "lumped"]
+    rows = sum(len(p.strips) for p in lumped)
+    forces = len(case.pantographs) - len(lumped)
+    pantographs = len(case.pantographs)
+
+    # sparse assembly: 16 entries per element and matrix, as COO (value, row, column) then CSR
+    mesh = 3 * 16 * (n // 2) * 3
+    if solver == "modal":
+        m = size["modes"]
+        eigen = 4 * n * n if n <= DENSE_LIMIT else 4 * n * m + 12 * n  # dense eigh, or Lanczos
+        band = min(BAND_ENTRIES, n * (2 * n - 1))  # the residual flexibility's band, at most its cap
+        mesh += max(eigen, 2 * n * m + band + SOLVE_BLOCK * n)
+    else:
+        m = 0
+        mesh += 40 * n + SOLVE_BLOCK * n  # banded matrices and factors, static solves
+    # residual (modal) or response (direct) at the fixed points, and the modes there
+    fixed = 2 * n + m
+    # histories: train position and speed, gap and collector per row, the wire under each moving
+    # force, probes; joined once (2×), then the Result's per-pantograph variables and row forces
+    per_step = 2 + 2 * rows + forces
+    histories = steps * (2 * per_step + 6 * pantographs + rows + 2)
+    histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step)  # a chunk's geometry, loads, outputs
+    parts = {
+        "catenary.element_length": FLOAT * (mesh + fixed * supports),
+        "catenary.point_masses": FLOAT * 16 * 3 * size["point_masses"],
+        "run.probes": FLOAT * probes * (fixed + 3 * steps + 2 * CHUNK_STEPS),
+        "run.dt": FLOAT * histories,
+    }
+    return Footprint(steps=steps, dofs=n, modes=m, parts=parts)
+
+
+def limits() -> tuple[float, float]:
+    """(max steps, max bytes): from PANTOSIM_MAX_STEPS and PANTOSIM_MAX_MEMORY_GB, else 5e7
+    steps and half of this machine's memory."""
+    steps = _positive_env("PANTOSIM_MAX_STEPS", DEFAULT_MAX_STEPS)
+    default_gb = 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 1e9
+    return steps, 1e9 * _positive_env("PANTOSIM_MAX_MEMORY_GB", default_gb)
+
+
+def _positive_env(name: str, default: float) -> float:
+    text = os.environ.get(name)
+    if text is None:
+        return default
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value > 0:
+        from .errors import CaseError
+
+        raise CaseError(f"must be a positive number, got {text!r}", key=f"environment {name}")
+    return value
+
+
+def budget_problems(case, solver: str | None = None) -> list[tuple[str, str]]:
+    """(key, reason) if ``case`` would exceed the step or memory limit."""
+    found = footprint(case, solver)
+    max_steps, max_bytes = limits()
+    problems = []
+    if found.steps > max_steps:
+        problems.append(("run.dt", f"the run would take {found.describe()}, above the limit of {max_steps:,.0f} "
+                                   "steps; choose a larger dt or a shorter run (or raise PANTOSIM_MAX_STEPS)"))
+    elif found.bytes > max_bytes:
+        problems.append((found.largest, f"the run would need {found.describe()}, above the limit of "
+                                        f"{max_bytes / 1e9:.3g} GB; this key drives most of it (or raise "
+                                        "PANTOSIM_MAX_MEMORY_GB)"))
+    return problems

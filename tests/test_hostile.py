@@ -1,0 +1,151 @@
+"""Hostile input: every bad case is a clear error (exit 2, file, key, reason), never a
+traceback, a coercion, an allocation beyond the estimate or a silent wrong number."""
+
+import pytest
+from click.testing import CliRunner
+from test_cli import VALID, replace
+
+from pantosim import load_case
+from pantosim.cli import main
+from pantosim.errors import CaseError
+from pantosim.estimate import footprint
+from pantosim.sanity import sanity
+
+
+def run(path, *args):
+    return CliRunner().invoke(main, ["run", str(path), "--quiet", "--out", str(path.parent / "out"), *args])
+
+
+def assert_refused(result, path, key, reason):
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    assert f"{path}: {key}:" in result.output
+    assert reason in result.output
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("speed_kmh = 100.0", "speed_kmh = true", "run.speed_kmh"),
+    ("n_spans = 4", 'n_spans = "4"', "catenary.n_spans"),
+    ("n_spans = 4", "n_spans = 4.0", "catenary.n_spans"),
+    ("n_spans = 4", "n_spans = 4\ngravity = \"yes\"", "catenary.gravity"),
+    ("n_spans = 4", "n_spans = 4\nseed = -1", "catenary.seed"),
+    ("speed_kmh = 100.0", "speed_kmh = 1e6", "run.speed_kmh"),
+    ("dt = 5e-4", 'dt = "5e-4"', "run.dt"),
+])
+def test_no_coercion_and_no_absurd_values(tmp_case, old, new, key):
+    path = tmp_case(replace(old, new))
+    result = run(path)
+    assert result.exit_code == 2, result.output
+    assert f"{path}: {key}:" in result.output and "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(("content", "reason"), [
+    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "not UTF-8 text"),
+    (VALID.encode("utf-16"), "not UTF-8 text"),
+    ("title = 'caf\u00e9'\n".encode("latin-1") + VALID.encode(), "not UTF-8 text"),
+    (b"x = " + b"[" * 5000 + b"]" * 5000, "levels deep"),
+    (b"x = " + b"[" * 20 + b"]" * 20, "levels deep"),
+])
+def test_undecodable_and_deep_files_are_refused(tmp_path, content, reason):
+    path = tmp_path / "case.toml"
+    path.write_bytes(content)
+    result = run(path)
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    assert str(path) in result.output and reason in result.output
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("element_length = 0.4", "element_length = 1e-6", "catenary.element_length"),
+    ("n_spans = 4", "n_spans = 4\npoint_masses = [{ mass = 1.0, every = 1e-9 }]", "catenary.point_masses"),
+    ("dt = 5e-4", "dt = 1e-8", "run.dt"),
+    ("probes = [16.0]", "probes = [" + ", ".join(str(0.0003 * i) for i in range(100_000)) + "]", "run.probes"),
+])
+def test_cases_too_large_are_refused_before_allocating(tmp_case, old, new, key):
+    path = tmp_case(replace(old, new))
+    result = run(path)
+    assert_refused(result, path, key, "GB")
+    assert "PANTOSIM_MAX_" in result.output  # the message says how to raise the limit
+
+
+def test_memory_limit_can_be_raised_and_lowered(tmp_case, monkeypatch):
+    path = tmp_case(VALID)
+    monkeypatch.setenv("PANTOSIM_MAX_MEMORY_GB", "1e-6")
+    assert_refused(run(path), path, "run.dt", "above the limit of 1e-06 GB")
+    monkeypatch.setenv("PANTOSIM_MAX_MEMORY_GB", "lots")
+    result = run(path)
+    assert result.exit_code == 2 and "PANTOSIM_MAX_MEMORY_GB" in result.output
+    monkeypatch.setenv("PANTOSIM_MAX_MEMORY_GB", "64")
+    monkeypatch.setenv("PANTOSIM_MAX_STEPS", "100")
+    assert_refused(run(path), path, "run.dt", "above the limit of 100 steps")
+
+
+def test_estimate_bounds_the_allocations(tmp_case):
+    """The estimate is an upper bound of what the run allocates through NumPy (traced), and
+    not a wild one."""
+    import tracemalloc
+
+    import pantosim
+
+    case = load_case(tmp_case(replace("probes = [16.0]", "probes = [4.0, 8.0, 16.0, 20.0]")))
+    _ = pantosim.simulate(case).dataset  # compiles and imports outside the trace
+    fresh = load_case(tmp_case(replace("element_length = 0.4", "element_length = 0.2"), "fresh.toml"))
+    tracemalloc.start()
+    _ = pantosim.simulate(fresh).dataset
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    estimate = footprint(fresh).bytes
+    assert peak < estimate < 20 * peak
+
+
+def test_under_resolved_step_is_warned_or_refused(tmp_case):
+    case = load_case(tmp_case(replace("dt = 5e-4", "dt = 2e-3")))
+    refusals, warnings = sanity(case)
+    assert not refusals
+    text = " ".join(reason for _, reason in warnings)
+    assert "steps per period of the highest mode kept" in text and "150 Hz" in text
+    path = tmp_case(replace("dt = 5e-4", "dt = 2e-3"), "warned.toml")
+    result = CliRunner().invoke(main, ["run", str(path), "--quiet", "--out", str(path.parent / "w")])
+    assert result.exit_code == 0, result.output
+    assert "warning:" in result.stderr and "steps per period" in result.stderr
+    stiff = tmp_case(replace("dt = 5e-4", "dt = 5e-4\nmode_cutoff_hz = 2000") + "[contact]\nstiffness = 1e9\n",
+                     "stiff.toml")
+    assert_refused(run(stiff), stiff, "run.dt", "meaningless")
+
+
+def test_contact_stiffer_than_the_cutoff_is_refused_for_the_modal_solver_only(tmp_case):
+    path = tmp_case(replace("dt = 5e-4", "dt = 1e-5") + "[contact]\nstiffness = 1e8\n")
+    assert_refused(run(path), path, "run.mode_cutoff_hz", 'run.solver = "direct"')
+    case = load_case(path)
+    assert not sanity(case, "direct")[0]
+
+
+def test_numerically_impossible_model_is_a_clear_error(tmp_case):
+    path = tmp_case(replace('preset = "seed-ac-rigid"', 'preset = "seed-ac-rigid"\nbending_stiffness = 1e300'))
+    assert_refused(run(path), path, "catenary", "cannot be solved numerically")
+
+
+def test_deeply_nested_override_is_refused(tmp_case):
+    path = tmp_case(VALID)
+    result = run(path, "--set", "run.probes=" + "[" * 3000 + "]" * 3000)
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+
+
+def test_python_api_raises_case_error_for_wrong_types(tmp_case):
+    with pytest.raises(CaseError, match="valid number"):
+        load_case(tmp_case(VALID), {"run.speed_kmh": "fast"})
+
+
+@pytest.mark.parametrize(("sweep", "reason"), [
+    ('"run.speed_kmh" = [80.0, 140.0, 80.0]', "given twice"),
+    ('"run.probes" = [[4.0], [8.0]]', "not a number, string or boolean"),
+    ('"catenary.seed" = [1, 2]\n', "not both"),
+])
+def test_bad_sweeps_are_refused(tmp_path, sweep, reason):
+    (tmp_path / "base.toml").write_text(VALID, encoding="utf-8")
+    study = tmp_path / "study.toml"
+    extra = "replicates = 2\n" if "seed" in sweep else ""
+    study.write_text(f'base = "base.toml"\n{extra}[sweep]\n{sweep}\n', encoding="utf-8")
+    result = CliRunner().invoke(main, ["study", str(study), "--out", str(tmp_path / "out"), "--quiet"])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and reason in result.output and "sweep." in result.output
