@@ -1,5 +1,6 @@
 """Studies: sweeps, executors (local processes, Dask LocalCluster), nothing lost."""
 
+import csv
 import json
 import os
 import signal
@@ -223,10 +224,16 @@ def test_ctrl_c_keeps_finished_cases(tmp_path):
         while time.time() < deadline and len(list((out / "cases").glob("*/summary.json"))) < 2:
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)
+        interrupted = time.time()
         _, stderr = proc.communicate(timeout=240)
+        stopped_in = time.time() - interrupted
     assert proc.returncode == 130, stderr
+    assert stopped_in < 10, f"took {stopped_in:.1f} s to stop"  # queued work cancelled, running cases ended
     assert "finished cases are kept" in stderr and "Traceback" not in stderr
     kept = {p.parent.name for p in (out / "cases").glob("*/summary.json")}
     assert len(kept) >= 2
+    with open(out / "study.csv", newline="") as table:
+        csv_ids = {row["case_id"] for row in csv.DictReader(table)}
+    assert csv_ids == kept  # study.csv agrees with the disk
     rerun = run_study(load_study(study_path), out, workers=2)
     assert rerun.skipped == len(kept) and len(rerun.summaries) == 8

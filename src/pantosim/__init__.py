@@ -7,6 +7,7 @@ Public API:
 - ``Simulator(case)``: the stepping simulator (``advance``, ``get_state``/``set_state``,
   ``set_speed``, ``set_base``, ``result``).
 - ``Result``: ``.dataset`` (xarray), ``.summary`` (dict of summary.json), ``.save(dir)``.
+- ``open_result(path) -> Result``: re-open a saved run folder or result.nc, checked.
 - ``CaseError``, ``SimulationDiverged``: the errors callers should expect.
 """
 
@@ -19,7 +20,7 @@ except PackageNotFoundError:  # running from a source tree without installation
 
 from .case import Case, case_from_dict, load_case
 from .errors import CaseError, SimulationDiverged
-from .results import Result
+from .results import Result, open_result
 from .simulation import simulate
 from .simulator import Simulator, SimulatorState
 
@@ -33,5 +34,6 @@ __all__ = [
     "__version__",
     "case_from_dict",
     "load_case",
+    "open_result",
     "simulate",
 ]

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import copy
 import difflib
+import hashlib
 import itertools
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -256,6 +258,23 @@ class Run(_Strict):
         return self.reference_speed_kmh / 3.6
 
 
+OUTPUT_VARIABLES = ("contact_force", "contact_force_filtered", "head_displacement", "wire_height", "position",
+                    "speed", "probe_displacement", "support_uplift_max", "row_force")
+
+
+class Output(_Strict):
+    """What a run keeps. Statistics are always taken on the full signal; then ``histories``
+    ("full", or "none": statistics only), every ``decimate``-th sample of them, and the
+    ``variables`` named (default: all) are kept."""
+
+    histories: Literal["full", "none"] = "full"
+    decimate: Annotated[Count, Field(ge=1, le=10**9)] = 1
+    variables: list[Literal[OUTPUT_VARIABLES]] | None = None  # default: every variable
+
+    def keeps(self, variable: str) -> bool:
+        return self.variables is None or variable in self.variables
+
+
 CatenarySection = Annotated[Union[RigidCatenary], Field(discriminator="type")]  # noqa: UP007 - more types to come
 
 
@@ -268,6 +287,7 @@ class Case(_Strict):
     pantographs: list[Pantograph] = Field(min_length=1)
     contact: Contact = Contact()
     run: Run
+    output: Output = Output()
 
     @property
     def train_extent(self) -> tuple[float, float]:
@@ -289,6 +309,11 @@ class Case(_Strict):
     def window(self) -> tuple[float, float]:
         """x range of the statistics: the line less ``skip_spans`` spans at each end, m."""
         return self.catenary.window(self.run.skip_spans)
+
+    def digest(self) -> str:
+        """A short hash of the resolved case's content (a study names its cases by it)."""
+        text = json.dumps(self.to_toml_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_toml_dict(self) -> dict[str, Any]:
         """The resolved case as plain data (no None values), suitable for metadata; it

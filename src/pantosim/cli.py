@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -12,14 +13,17 @@ from . import __version__, presets
 from .case import load_case
 from .errors import CaseError, SimulationDiverged
 
+EXIT_OUTPUT = 1  # the outputs could not be written (disk full, read-only)
 EXIT_INPUT = 2
 EXIT_DIVERGED = 3
+EXIT_INTERRUPTED = 130  # Ctrl-C or SIGTERM
 
 
 class _Group(click.Group):
     """Turns the errors users cause into one clear line and an exit code, no traceback."""
 
     def invoke(self, ctx):
+        previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated run stops as Ctrl-C stops it
         try:
             return super().invoke(ctx)
         except CaseError as err:
@@ -28,6 +32,19 @@ class _Group(click.Group):
         except SimulationDiverged as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(EXIT_DIVERGED)
+        except KeyboardInterrupt:
+            click.echo("interrupted: nothing half-written was left behind", err=True)
+            sys.exit(EXIT_INTERRUPTED)
+        except OSError as err:  # a full or read-only disk, a folder that cannot be made
+            where = f" ({err.filename})" if err.filename else ""
+            click.echo(f"error: {err.strerror or err}{where}", err=True)
+            sys.exit(EXIT_OUTPUT)
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 @click.group(cls=_Group)
@@ -49,7 +66,9 @@ _set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VAL
 @click.option("--solver", type=click.Choice(["direct", "modal"]), default=None, help="Override run.solver.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def run(case_file, out_dir, overrides, solver, quiet):
-    """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics."""
+    """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics.
+
+    The output folder is replaced as a whole: it holds the previous run or this one."""
     from .simulation import simulate
 
     case = load_case(case_file, list(overrides))
@@ -95,6 +114,39 @@ def format_summary(summary: dict) -> str:
     lines.append(f"{run['steps']} steps of {run['dt']:g} s, {run['simulated_time_s']:.3f} s simulated in "
                  f"{run['wall_time_s']:.2f} s wall ({run['solver']} solver)")
     return "\n".join(line for line in lines if line is not None)
+
+
+@main.command("summary")
+@click.argument("path", type=click.Path(path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Print the statistics as JSON.")
+def summary_command(path, as_json):
+    """Re-open a run folder, a result.nc or a study folder and print its statistics."""
+    if path.is_dir() and (path / "cases").is_dir():
+        from .study import study_summary
+
+        rows = study_summary(path)
+        if as_json:
+            click.echo(json.dumps(rows, indent=2))
+        else:
+            click.echo(format_study_rows(rows))
+        return
+    from .results import open_result
+
+    summary = open_result(path).summary
+    click.echo(json.dumps(summary, indent=2) if as_json else format_summary(summary))
+
+
+def format_study_rows(rows: list[dict]) -> str:
+    """A study's statistics, a line per case and pantograph."""
+    if not rows:
+        return "no finished cases"
+    columns = list(rows[0])
+    cells = [[f"{r[c]:.2f}" if isinstance(r[c], float) else str(r[c]) for c in columns] for r in rows]
+    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths))]
+    lines.append("-" * len(lines[0]))
+    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in cells]
+    return "\n".join(lines)
 
 
 @main.command()

@@ -102,6 +102,30 @@ def format_rows(rows: list[dict]) -> str:
                                                 for r in rows])
 
 
+MAX_DRAWN = 12  # cases drawn in a report: all of a small study, the worst and typical of a large one
+
+
+def drawn_cases(cases: list, summaries: dict) -> list:
+    """The finished cases with histories that a report draws: every one if there are at most
+    MAX_DRAWN, else the worst half by σ/Fm (the largest over the pantographs) and the half
+    nearest its median, in study order."""
+    def ratio(item) -> float:
+        values = [p["std"] / p["mean"] for p in summaries[item.case_id]["pantographs"]
+                  if p.get("std") is not None and p.get("mean")]
+        return max(values, default=0.0)
+
+    kept = [item for item in cases
+            if item.case_id in summaries and "result.nc" in summaries[item.case_id].get("files", {})]
+    if len(kept) <= MAX_DRAWN:
+        return kept
+    by_ratio = sorted(kept, key=ratio)
+    worst = by_ratio[-(MAX_DRAWN // 2):]
+    median = ratio(by_ratio[len(by_ratio) // 2])
+    rest = sorted(by_ratio[:-(MAX_DRAWN // 2)], key=lambda item: abs(ratio(item) - median))
+    chosen = {item.case_id for item in worst + rest[:MAX_DRAWN - len(worst)]}
+    return [item for item in kept if item.case_id in chosen]
+
+
 def finish_study(outcome, *, with_paper: bool = False) -> dict:
     """Write tables, figures and report.html of a finished (or partly finished) study."""
     from . import plots
@@ -113,9 +137,9 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
     rows = table_rows(outcome)
     study = outcome.study
     figures: dict[str, Path] = {}
-    finished = [item for item in study.cases if item.case_id in outcome.summaries]
-    if finished:
-        forces = [(item, plots.window_forces(out / "cases" / item.case_id, item.case.window)) for item in finished]
+    drawn = drawn_cases(study.cases, outcome.summaries)
+    if drawn:
+        forces = [(item, plots.window_forces(out / "cases" / item.case_id, item.case.window)) for item in drawn]
         figures["Contact-force histories"] = plots.histories(forces, out)["png"]
         figures["Box plots"] = plots.box_plots(forces, out)["png"]
         quality = plots.quality_map(rows, study.spec.criteria.max_std_ratio, out)
@@ -126,6 +150,9 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
         figures[title] = draw(first, out)["png"]
 
     notes = []
+    if len(drawn) < len(outcome.summaries):
+        notes.append(f"The figures draw {len(drawn)} of the {len(outcome.summaries)} finished cases: those with "
+                     f"histories, at most {MAX_DRAWN} (the worst and the typical by σ/Fm).")
     try:
         recommendation = recommend(rows, study.spec.criteria)
     except ValueError as err:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -10,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import __version__
-from ._atomic import write_atomic, write_text_atomic
+from ._atomic import folder_atomically
 from .contact import contact_force
 from .solvers.history import History
 from .statistics import force_statistics, lowpass
@@ -56,28 +57,50 @@ class Result:
     """A finished run: ``dataset`` (xarray) and ``summary`` (the dict of summary.json).
 
     The Dataset is built when first asked for (a study that keeps only statistics never
-    pays for it); give either a Dataset or a function that builds one."""
+    pays for it); give either a Dataset or a function that builds one, or None for a run
+    saved without histories."""
 
-    def __init__(self, dataset: xr.Dataset | Callable[[], xr.Dataset], summary: dict):
+    def __init__(self, dataset: xr.Dataset | Callable[[], xr.Dataset] | None, summary: dict):
         self._dataset = dataset
         self.summary = summary
 
     @property
     def dataset(self) -> xr.Dataset:
+        if self._dataset is None:
+            raise ValueError("this run kept no histories (output.histories = \"none\"): only its summary")
         if callable(self._dataset):
             self._dataset = self._dataset()
         return self._dataset
 
+    @property
+    def keeps_histories(self) -> bool:
+        return self._dataset is not None and self.summary.get("output", {}).get("histories", "full") != "none"
+
     def save(self, out_dir: str | Path, *, csv: bool = True) -> dict[str, Path]:
-        """Write result.nc, summary.json (and timeseries.csv) atomically under ``out_dir``."""
+        """Write the run's files into ``out_dir`` as one set: result.nc and timeseries.csv (if
+        histories are kept) and summary.json, staged beside it and swapped in whole, so the
+        folder always holds one complete run, the old or the new."""
         out = Path(out_dir)
-        paths = {"netcdf": out / "result.nc", "summary": out / "summary.json"}
-        write_atomic(paths["netcdf"], lambda tmp: self.dataset.to_netcdf(tmp))
-        write_text_atomic(paths["summary"], json.dumps(self.summary, indent=2) + "\n")
-        if csv:
-            paths["csv"] = out / "timeseries.csv"
-            write_atomic(paths["csv"], self.to_csv)
-        return paths
+        with folder_atomically(out) as staging:
+            names = self.write_files(staging, csv=csv)
+        return {kind: out / name for kind, name in names.items()}
+
+    def write_files(self, folder: Path, *, csv: bool = True, extra: dict[str, str] | None = None) -> dict[str, str]:
+        """Write the files into ``folder`` (no staging of its own) and record their SHA-256 in
+        summary.json, written last. ``extra`` adds text files (name: content)."""
+        names = {}
+        if self.keeps_histories:
+            names["netcdf"] = "result.nc"
+            self.dataset.to_netcdf(folder / "result.nc")
+            if csv:
+                names["csv"] = "timeseries.csv"
+                self.to_csv(folder / "timeseries.csv")
+        for name, text in (extra or {}).items():
+            (folder / name).write_text(text, encoding="utf-8")
+        self.summary["files"] = {name: sha256(folder / name) for name in names.values()}
+        names["summary"] = "summary.json"
+        (folder / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n", encoding="utf-8")
+        return names
 
     def to_csv(self, path: str | Path) -> None:
         """Time histories as CSV: one row per step, one column per quantity and pantograph/probe."""
@@ -154,6 +177,8 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
     uplift = support_max[support_window]
     summary = {
         "title": case.title,
+        "case_id": case.digest(),
+        "output": case.output.model_dump(mode="json", exclude_none=True),
         "pantographs": pantographs,
         "support_uplift_max": float(uplift.max()) if len(uplift) and np.isfinite(uplift).any() else None,
         "run": run,
@@ -178,6 +203,13 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         if rows.count > len(system.lumped):  # several strips, or fixed unilateral rows: forces per row
             variables["row_force"] = (("row", "time"), row_force.T.copy())
             coords["row"] = rows.names
+        output = case.output
+        variables = {name: value for name, value in variables.items() if output.keeps(name)}
+        if output.decimate > 1:  # the statistics above were taken on every sample
+            keep = slice(None, None, output.decimate)
+            coords["time"] = time[keep]
+            variables = {name: (dims, data[..., keep] if dims[-1] == "time" else data)
+                         for name, (dims, data) in variables.items()}
         dataset = xr.Dataset(
             variables,
             coords=coords,
@@ -197,3 +229,63 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         return dataset
 
     return Result(dataset=build_dataset, summary=summary)
+
+
+def sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(2**20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def open_result(path: str | Path) -> Result:
+    """Re-open a saved run: a run folder (summary.json, with result.nc when histories were
+    kept) or a result.nc file. Files are checked against the SHA-256 recorded in summary.json;
+    a damaged or foreign file raises CaseError."""
+    from .errors import CaseError
+
+    path = Path(path)
+    if path.is_dir():
+        try:
+            summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+        except OSError:
+            raise CaseError("not a pantosim run folder (no readable summary.json)", file=str(path)) from None
+        except ValueError as err:
+            raise CaseError(f"summary.json is damaged ({err})", file=str(path)) from None
+        if not isinstance(summary, dict) or not {"pantographs", "run"} <= set(summary):
+            raise CaseError("summary.json is not a pantosim summary", file=str(path))
+        files = summary.get("files", {})
+        for name, digest in files.items():
+            try:
+                intact = sha256(path / name) == digest
+            except OSError:
+                intact = False
+            if not intact:
+                raise CaseError(f"{name} is missing or damaged (it does not match the SHA-256 in summary.json)",
+                                file=str(path))
+        dataset = _load_dataset(path / "result.nc") if "result.nc" in files else None
+        return Result(dataset=dataset, summary=summary)
+    dataset = _load_dataset(path)
+    try:
+        summary = json.loads(dataset.attrs["summary_json"])
+    except (KeyError, ValueError):
+        raise CaseError("not a pantosim result (no summary in its attributes)", file=str(path)) from None
+    return Result(dataset=dataset, summary=summary)
+
+
+def _load_dataset(path: Path):
+    import xarray as xr
+
+    from .errors import CaseError
+
+    try:
+        with xr.open_dataset(path) as ds:
+            dataset = ds.load()
+    except FileNotFoundError:
+        raise CaseError("no such file", file=str(path)) from None
+    except Exception as err:  # noqa: BLE001 - whatever the NetCDF library makes of a damaged file
+        raise CaseError(f"not a readable NetCDF file ({type(err).__name__}: {err})", file=str(path)) from None
+    if not str(dataset.attrs.get("source", "")).startswith("pantosim"):
+        raise CaseError("not a pantosim result (its source attribute is not pantosim)", file=str(path))
+    return dataset

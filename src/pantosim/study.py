@@ -12,16 +12,17 @@ runs a changed case again. A case that raises is recorded under ``DIR/failed/<ca
 
 from __future__ import annotations
 
+import contextlib
 import copy
-import hashlib
+import ctypes
 import itertools
 import json
+import math
 import os
-import shutil
-import tempfile
+import signal
 import traceback
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +30,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from ._atomic import current_umask, write_text_atomic
+from ._atomic import clean_stale, folder_atomically, write_text_atomic
 from .case import (
     Case,
     Count,
@@ -42,10 +43,13 @@ from .case import (
     schema_problems,
 )
 from .errors import CaseError
+from .results import sha256
 from .sanity import sanity
 
 STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
-WORKER_RETRIES = 1  # resubmissions after a worker process died
+WORKER_RETRIES = 1  # reruns of a case whose worker process died while running it
+BATCH_MAX = 32  # cases per task at most
+BYSTANDER_RETRIES = 5  # reruns of a case whose worker was ended because another worker died
 
 
 class Criteria(BaseModel):
@@ -192,15 +196,14 @@ def _sweep_points(spec: StudySpec) -> list[dict[str, Any]]:
 
 def case_id(case: Case) -> str:
     """A short hash of the resolved case's content."""
-    text = json.dumps(case.to_toml_dict(), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return case.digest()
 
 
 # --------------------------------------------------------------------------- running
 
 
 def run_case(case_data: dict, case_dir: str) -> dict:
-    """Run one case and write its outputs into ``case_dir`` in one rename. Returns the summary.
+    """Run one case and put its outputs at ``case_dir`` in one step. Returns the summary.
 
     Runs in a worker process: takes plain data so that any executor can ship it.
     """
@@ -208,43 +211,73 @@ def run_case(case_data: dict, case_dir: str) -> dict:
 
     case = case_from_dict(case_data)
     result = simulate(case)
-    target = Path(case_dir)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    try:
-        result.save(staging, csv=False)
-        (staging / "case.json").write_text(json.dumps(case.to_toml_dict(), indent=2), encoding="utf-8")
-        os.chmod(staging, 0o777 & ~current_umask())  # mkdtemp makes 0700
-        if target.exists():
-            shutil.rmtree(target)
-        os.replace(staging, target)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+    with folder_atomically(case_dir) as staging:
+        result.write_files(staging, csv=False, extra={"case.json": json.dumps(case.to_toml_dict(), indent=2)})
     return result.summary
 
 
-def _guarded_run(case_data: dict, case_dir: str) -> dict:
-    """run_case, with any error returned as data so that it reaches the study intact.
-
-    BLAS runs on one thread in every worker: workers already fill the cores, and the same
-    thread count on every executor gives bit-identical results."""
+def run_batch(payloads: list[tuple[dict, str]]) -> list[dict]:
+    """Run cases one after another in this worker; each answer is {"summary": ...} or
+    {"error": ..., "traceback": ...}. A marker beside each case folder says the case has
+    started, so that a worker's death is charged to the case it was running only. BLAS runs
+    on one thread: workers already fill the cores, and one thread count on every executor
+    gives bit-identical results."""
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(limits=1)
-    try:
-        return {"summary": run_case(case_data, case_dir)}
-    except Exception as err:  # noqa: BLE001 - a failed case must not stop the study
-        return {"error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()}
+    answers = []
+    for case_data, case_dir in payloads:
+        marker = _marker(Path(case_dir))
+        marker.write_text(str(os.getpid()))
+        try:
+            answers.append({"summary": run_case(case_data, case_dir)})
+        except Exception as err:  # noqa: BLE001 - a failed case must not stop the study
+            answers.append({"error": f"{type(err).__name__}: {err}", "traceback": traceback.format_exc()})
+        marker.unlink(missing_ok=True)
+    return answers
 
 
-def finished_summary(out_dir: Path, cid: str) -> dict | None:
-    """The summary of a case finished in an earlier run, if there is one."""
-    path = out_dir / "cases" / cid / "summary.json"
+def _marker(case_dir: Path) -> Path:
+    return case_dir.parent / f".{case_dir.name}.started"
+
+
+def worker_init() -> None:
+    """Set up a local worker process: it dies with the study (Linux parent-death signal),
+    leaves Ctrl-C to the study and imports the engine once."""
+    parent = os.getppid()
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the study died before the signal was armed
+        os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler, inherited by fork
+    from . import simulation  # noqa: F401 - import once per worker, not once per case
+
+
+def finished_summary(out_dir: Path, item: StudyCase) -> dict | None:
+    """The summary of ``item`` if an earlier run finished it and its files are intact: the
+    summary names the case, case.json holds the same case, and every file's SHA-256 matches
+    the one recorded. None otherwise (not run, or damaged: then it runs again)."""
+    folder = out_dir / "cases" / item.case_id
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        recorded = json.loads((folder / "case.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
         return None
+    if not isinstance(summary, dict) or summary.get("case_id") != item.case_id:
+        return None
+    if recorded != json.loads(json.dumps(item.case.to_toml_dict())):
+        return None
+    files = summary.get("files")
+    if not isinstance(files, dict) or (item.case.output.histories == "full" and "result.nc" not in files):
+        return None
+    for name, digest in files.items():
+        try:
+            if sha256(folder / str(name)) != digest:
+                return None
+        except OSError:
+            return None
+    return summary
 
 
 def run_study(study: Study, out_dir: str | Path, *, workers: int | None = None, scheduler: str | None = None,
@@ -253,16 +286,26 @@ def run_study(study: Study, out_dir: str | Path, *, workers: int | None = None, 
 
     ``workers``: local processes (default: the study's setting, else one per core).
     ``scheduler``: a Dask distributed scheduler address (or the study's ``scheduler``).
-    Ctrl-C stops the study; every case finished by then stays on disk.
+    Finished cases found on disk are checked and skipped; damaged ones run again. One study
+    at a time per folder (a lock). Ctrl-C stops the study within seconds; every case
+    finished by then stays on disk and in the outcome.
     """
     out = Path(out_dir)
-    (out / "cases").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "cases").glob(".*"):  # staging folders of cases whose worker died
-        shutil.rmtree(stale, ignore_errors=True)
+    cases_dir = out / "cases"
+    cases_dir.mkdir(parents=True, exist_ok=True)
+    with _study_lock(out):
+        clean_stale(cases_dir)  # staging folders of cases whose worker died
+        clean_stale(out)
+        for marker in cases_dir.glob(".*.started"):
+            marker.unlink(missing_ok=True)
+        return _run_unlocked(study, out, workers, scheduler, progress)
+
+
+def _run_unlocked(study, out, workers, scheduler, progress) -> StudyOutcome:
     outcome = StudyOutcome(study=study, out_dir=out)
     todo = []
     for item in study.cases:
-        summary = finished_summary(out, item.case_id)
+        summary = finished_summary(out, item)
         if summary is None:
             todo.append(item)
         else:
@@ -274,11 +317,15 @@ def run_study(study: Study, out_dir: str | Path, *, workers: int | None = None, 
         failed = out / "failed" / f"{item.case_id}.json"
         if "summary" in answer:
             outcome.summaries[item.case_id] = answer["summary"]
-            failed.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                failed.unlink(missing_ok=True)
         else:
             outcome.failures[item.case_id] = answer["error"]
-            write_text_atomic(failed, json.dumps({"case_id": item.case_id, "axes": item.axes,
-                                                  "replicate": item.replicate, **answer}, indent=2))
+            try:
+                write_text_atomic(failed, json.dumps({"case_id": item.case_id, "axes": item.axes,
+                                                      "replicate": item.replicate, **answer}, indent=2))
+            except OSError as err:  # a full disk: the failure is still reported, from memory
+                outcome.failures[item.case_id] += f" (and its record could not be written: {err.strerror})"
         if progress is not None:
             progress(len(outcome.summaries) + len(outcome.failures), total)
 
@@ -292,55 +339,145 @@ def run_study(study: Study, out_dir: str | Path, *, workers: int | None = None, 
             _run_local(workers or study.spec.workers or os.cpu_count() or 1, todo, out, record)
     except KeyboardInterrupt:
         outcome.interrupted = True
+    for item in todo:  # cases that finished on disk while their answer was lost (interrupt, death)
+        if item.case_id not in outcome.summaries:
+            summary = finished_summary(out, item)
+            if summary is not None:
+                outcome.summaries[item.case_id] = summary
+                outcome.failures.pop(item.case_id, None)
     return outcome
 
 
-def _payload(item: StudyCase, out: Path) -> tuple[dict, str]:
-    return item.case.to_toml_dict(), str(out / "cases" / item.case_id)
+@contextlib.contextmanager
+def _study_lock(out: Path):
+    """Hold ``out/.lock`` for the study's run; a second study on the folder is refused."""
+    import fcntl
+
+    handle = open(out / ".lock", "a+")  # noqa: SIM115 - held for the block
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise CaseError(f"another study is running in {str(out)!r} ({holder}); wait for it to finish or "
+                            "choose another folder", key="--out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}")
+        handle.flush()
+        yield
+    finally:
+        handle.close()
+
+
+def _batches(todo: list[StudyCase], workers: int) -> list[list[StudyCase]]:
+    """Small cases go to workers in batches (a few per worker and round), so that scheduling
+    costs nothing beside them; a batch holds at most BATCH_MAX cases."""
+    size = max(1, min(BATCH_MAX, math.ceil(len(todo) / (4 * workers))))
+    return [todo[i:i + size] for i in range(0, len(todo), size)]
+
+
+def _payloads(batch: list[StudyCase], out: Path) -> list[tuple[dict, str]]:
+    return [(item.case.to_toml_dict(), str(out / "cases" / item.case_id)) for item in batch]
 
 
 def _run_local(workers: int, todo: list[StudyCase], out: Path, record) -> None:
-    attempts = {item.case_id: 0 for item in todo}
+    deaths = {item.case_id: [0, 0] for item in todo}  # per case: deaths while running it, while beside it
     pending = list(todo)
     while pending:
-        with ProcessPoolExecutor(max_workers=min(workers, len(pending))) as pool:
-            futures = {pool.submit(_guarded_run, *_payload(item, out)): item for item in pending}
-            pending = []
-            remaining = set(futures)
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), initializer=worker_init)
+        futures = {pool.submit(run_batch, _payloads(batch, out)): batch for batch in _batches(pending, workers)}
+        processes = dict(getattr(pool, "_processes", None) or {})  # every worker exists once all is submitted
+        pending, lost = [], []
+        try:
+            for future in as_completed(futures):
+                batch = futures[future]
+                try:
+                    answers = future.result()
+                except BrokenProcessPool:
+                    lost += batch
+                    continue
+                for item, answer in zip(batch, answers):
+                    record(item, answer)
+        except BaseException:
+            _stop(pool)
+            raise
+        pool.shutdown(wait=True)  # after a death: the pool has ended the other workers too
+        if lost:
+            exits = {pid: process.exitcode for pid, process in processes.items()}
+            pending = _after_death(lost, out, deaths, exits, record)
+
+
+def _after_death(lost: list[StudyCase], out: Path, deaths: dict, exits: dict, record) -> list[StudyCase]:
+    """Cases lost when a worker died. Those finished on disk are kept. A case that had started
+    is charged if its own worker died (killed, out of memory), and fails at its second such
+    death; a case whose worker the pool ended because another one died is not. Cases that had
+    not started are run again. Returns the cases to run again."""
+    again = []
+    for item in lost:
+        summary = finished_summary(out, item)
+        marker = _marker(out / "cases" / item.case_id)
+        if summary is not None:
+            record(item, {"summary": summary})
+            continue
+        if marker.exists():
             try:
-                while remaining:
-                    done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        item = futures[future]
-                        try:
-                            record(item, future.result())
-                        except BrokenProcessPool:
-                            attempts[item.case_id] += 1
-                            if attempts[item.case_id] > WORKER_RETRIES:
-                                record(item, {"error": "its worker process died (killed or out of memory)"})
-                            else:
-                                pending.append(item)
-            except KeyboardInterrupt:
-                for future in remaining:
-                    future.cancel()
-                raise
+                exit_code = exits.get(int(marker.read_text() or 0))
+            except (OSError, ValueError):
+                exit_code = None
+            marker.unlink(missing_ok=True)
+            bystander = exit_code == -signal.SIGTERM  # ended by the pool, beside the worker that died
+            count = deaths[item.case_id]
+            count[bystander] += 1
+            if count[0] > WORKER_RETRIES or count[1] > BYSTANDER_RETRIES:
+                record(item, {"error": f"its worker process died {count[0]} times while running it (killed, or out "
+                                       f"of memory), and was ended {count[1]} times beside another that died"})
+                continue
+        again.append(item)
+    return again
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel what is queued and end the workers now (their staging folders are swept away
+    by the next run)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.join(timeout=5)
 
 
 def _run_on_dask(address: str, todo: list[StudyCase], out: Path, record) -> None:
-    from distributed import Client, as_completed
+    from distributed import Client
+    from distributed import as_completed as dask_completed
 
     try:
         client = Client(address, timeout="20s")
     except (OSError, TimeoutError) as err:
         raise CaseError(f"cannot reach the Dask scheduler at {address!r}: {err}", key="scheduler") from None
     with client:
-        futures = {client.submit(_guarded_run, *_payload(item, out), pure=False): item for item in todo}
-        for future in as_completed(futures):
-            item = futures[future]
-            try:
-                record(item, future.result())
-            except Exception as err:  # noqa: BLE001 - the cluster lost the task (a worker died repeatedly)
-                record(item, {"error": f"{type(err).__name__}: {err}"})
+        workers = max(1, len(client.scheduler_info().get("workers", {})))
+        futures = {client.submit(run_batch, _payloads(batch, out), pure=False): batch
+                   for batch in _batches(todo, workers)}
+        try:
+            for future in dask_completed(futures):
+                batch = futures[future]
+                try:
+                    answers = future.result()
+                except Exception as err:  # noqa: BLE001 - the cluster lost the task (a worker died repeatedly)
+                    for item in batch:
+                        summary = finished_summary(out, item)
+                        record(item, {"summary": summary} if summary else {"error": f"{type(err).__name__}: {err}"})
+                    continue
+                for item, answer in zip(batch, answers):
+                    record(item, answer)
+        except BaseException:
+            client.cancel(list(futures))
+            raise
 
 
 # --------------------------------------------------------------------------- tables
@@ -388,3 +525,28 @@ def write_tables(outcome: StudyOutcome) -> dict[str, Path]:
     write_atomic(paths["netcdf"], lambda tmp: dataset.to_netcdf(tmp))
     return paths
 
+
+
+def study_summary(out_dir: str | Path) -> list[dict]:
+    """The statistics of a study folder, a row per case and pantograph: study.csv as written
+    by the last run, or (before any run ended) the summaries of the finished cases."""
+    out = Path(out_dir)
+    table = out / "study.csv"
+    if table.exists():
+        import pandas as pd
+
+        try:
+            frame = pd.read_csv(table)
+        except Exception as err:  # noqa: BLE001 - whatever pandas makes of a damaged table
+            raise CaseError(f"study.csv cannot be read ({type(err).__name__}: {err})", file=str(out)) from None
+        return frame.astype(object).where(frame.notna(), None).to_dict("records")
+    rows = []
+    for path in sorted((out / "cases").glob("*/summary.json")):
+        try:
+            summary = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        for panto in summary.get("pantographs", []):
+            rows.append({"case_id": path.parent.name, "pantograph": panto["name"],
+                         **{k: panto.get(k) for k in STAT_KEYS}})
+    return rows
