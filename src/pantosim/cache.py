@@ -25,7 +25,7 @@ from ._atomic import write_atomic
 
 MEMORY_SIZE = 8  # entries kept in memory (a sweep over speed or tolerances reuses them)
 DISK_LIMIT = 2**30  # bytes of cache files kept on disk
-FORMAT = "2"  # bump when the meaning of a cached value changes (2: C-ordered mode shapes)
+FORMAT = "3"  # bump when the meaning of a cached value changes (3: residual columns (n_dofs, Q), C-ordered modes)
 
 _MEMORY: dict = {}
 

@@ -36,7 +36,7 @@ def _compute(catenary, count, cutoff_hz):
         freqs, shapes = _lowest(k, m, wanted)
         if freqs[-1] > cutoff_hz or wanted == n:
             keep = freqs <= cutoff_hz
-            return freqs[keep], shapes[:, keep]
+            return freqs[keep], np.ascontiguousarray(shapes[:, keep])  # a column mask leaves F order
         # beam modes crowd as √f: extrapolate the count from this batch, with a margin
         estimate = int(1.15 * wanted * np.sqrt(cutoff_hz / max(freqs[-1], 1e-9))) + 16
         wanted = min(n, max(estimate, wanted + 16))

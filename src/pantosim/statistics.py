@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 FILTER_ORDER = 4
@@ -10,10 +12,17 @@ FILTER_ORDER = 4
 def lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
     """Zero-phase Butterworth low-pass along axis 0 (order 4, run forward and backward)."""
     # imported on use: scipy.signal takes most of a second to import and a run starts without it
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import sosfiltfilt
 
-    sos = butter(FILTER_ORDER, cutoff_hz, btype="low", fs=1.0 / dt, output="sos")
-    return sosfiltfilt(sos, signal, axis=0)
+    return sosfiltfilt(_butterworth(dt, cutoff_hz), signal, axis=0)
+
+
+@lru_cache(maxsize=8)
+def _butterworth(dt: float, cutoff_hz: float) -> np.ndarray:
+    """The filter's second-order sections (designed once per step and cut-off)."""
+    from scipy.signal import butter
+
+    return butter(FILTER_ORDER, cutoff_hz, btype="low", fs=1.0 / dt, output="sos")
 
 
 def force_statistics(raw: np.ndarray, filtered: np.ndarray) -> dict[str, float]:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from scipy.constants import g as STANDARD_GRAVITY
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import splu
 
 from ..irregularity import wear_profile
 from . import beam
@@ -96,8 +96,49 @@ class RigidCatenaryModel:
         return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height.reshape(x.shape)
 
 
+# keys that set only the installed support heights: lines that differ in these alone (a Monte
+# Carlo over installation tolerances) share their matrices and the factor of their statics
+HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear"}
+_STRUCTURES: dict[str, _Structure] = {}
+STRUCTURE_MEMORY = 2
+
+
 def build(params) -> RigidCatenaryModel:
     """Assemble the rigid catenary of a case."""
+    key = params.model_dump_json(exclude=HEIGHT_KEYS)
+    structure = _STRUCTURES.pop(key, None) or _structure(params)
+    while len(_STRUCTURES) >= STRUCTURE_MEMORY:
+        _STRUCTURES.pop(next(iter(_STRUCTURES)))
+    _STRUCTURES[key] = structure
+    return RigidCatenaryModel(
+        params=params,
+        nodes=structure.nodes,
+        mass=structure.mass,
+        stiffness=structure.stiffness,
+        damping=structure.damping,
+        dynamic_index=structure.dynamic_index,
+        static_profile=structure.statics.profile(support_heights(params)),
+        support_x=structure.nodes[structure.support_nodes],
+        support_dofs=structure.support_dofs,
+        fixed_rows=FixedRows.none(),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Structure:
+    """What a rigid line's support heights do not change: mesh, matrices, statics."""
+
+    nodes: np.ndarray
+    mass: sp.csr_matrix
+    stiffness: sp.csr_matrix
+    damping: sp.csr_matrix
+    dynamic_index: np.ndarray
+    support_nodes: np.ndarray
+    support_dofs: np.ndarray  # the same array for every line of this structure: a cache key part
+    statics: _Statics
+
+
+def _structure(params) -> _Structure:
     per_span = max(1, math.ceil(params.span / params.element_length - 1e-9))
     n_el = per_span * params.n_spans
     nodes = np.linspace(0.0, params.length, n_el + 1)
@@ -137,23 +178,12 @@ def build(params) -> RigidCatenaryModel:
     dynamic_index = -np.ones(n_full, dtype=np.int64)
     dynamic_index[free] = np.arange(len(free))
 
-    profile = _static_profile(params, stiffness, nodes, support_w, lumped_x, lumped_m)
-
     def reduce(matrix):
         return matrix[free][:, free].tocsr()
 
-    return RigidCatenaryModel(
-        params=params,
-        nodes=nodes,
-        mass=reduce(mass),
-        stiffness=reduce(stiffness),
-        damping=reduce(damping),
-        dynamic_index=dynamic_index,
-        static_profile=profile,
-        support_x=nodes[support_nodes],
-        support_dofs=dynamic_index[support_w],
-        fixed_rows=FixedRows.none(),
-    )
+    return _Structure(nodes=nodes, mass=reduce(mass), stiffness=reduce(stiffness), damping=reduce(damping),
+                      dynamic_index=dynamic_index, support_nodes=support_nodes, support_dofs=dynamic_index[support_w],
+                      statics=_Statics.of(params, stiffness, nodes, support_w, lumped_x, lumped_m))
 
 
 def _diagonal(n: int, index: np.ndarray, value: float) -> sp.csr_matrix:
@@ -207,29 +237,42 @@ def _end_constraints(params, n_full: int) -> np.ndarray:
     return np.array(sorted(fixed), dtype=np.int64)
 
 
-def _static_profile(params, stiffness, nodes, support_w, lumped_x, lumped_m) -> np.ndarray:
-    """z0 on all DOFs: supports held at their installed heights, the bar loaded by gravity."""
-    n_full = stiffness.shape[0]
-    prescribed = np.zeros(n_full)
-    held = np.zeros(n_full, dtype=bool)
-    held[support_w] = True
-    held[_end_constraints(params, n_full)] = True
-    prescribed[support_w] = support_heights(params)
+@dataclass(frozen=True, eq=False)
+class _Statics:
+    """The static profile z0 on all DOFs for any support heights: supports held at their
+    installed heights, the bar loaded by gravity. K_ff is factorised once."""
 
-    load = np.zeros(n_full)
-    n_el = len(nodes) - 1
-    if params.gravity:
-        q = -params.mass_per_length * STANDARD_GRAVITY
-        np.add.at(load, beam.element_dofs(n_el), beam.uniform_load(q, np.diff(nodes)))
-        if len(lumped_x):
-            element, weights = _locate(lumped_x, nodes)
-            np.add.at(load, beam.element_dofs(n_el)[element], -STANDARD_GRAVITY * lumped_m[:, None] * weights)
-    if not load.any() and not prescribed.any():
-        return prescribed
+    n_full: int
+    support_w: np.ndarray
+    held: np.ndarray  # bool (n_full,)
+    load_free: np.ndarray  # gravity on the free DOFs, N
+    coupling: sp.csr_matrix  # K_fh
+    factor: object  # splu of K_ff, or None without free DOFs
 
-    free = ~held
-    k_ff = stiffness[free][:, free].tocsc()
-    rhs = load[free] - stiffness[free][:, held] @ prescribed[held]
-    profile = prescribed.copy()
-    profile[free] = spsolve(k_ff, rhs)
-    return profile
+    @classmethod
+    def of(cls, params, stiffness, nodes, support_w, lumped_x, lumped_m) -> _Statics:
+        n_full = stiffness.shape[0]
+        held = np.zeros(n_full, dtype=bool)
+        held[support_w] = True
+        held[_end_constraints(params, n_full)] = True
+        load = np.zeros(n_full)
+        n_el = len(nodes) - 1
+        if params.gravity:
+            q = -params.mass_per_length * STANDARD_GRAVITY
+            np.add.at(load, beam.element_dofs(n_el), beam.uniform_load(q, np.diff(nodes)))
+            if len(lumped_x):
+                element, weights = _locate(lumped_x, nodes)
+                np.add.at(load, beam.element_dofs(n_el)[element], -STANDARD_GRAVITY * lumped_m[:, None] * weights)
+        free = ~held
+        k_ff = stiffness[free][:, free].tocsc()
+        return cls(n_full, support_w, held, load[free], stiffness[free][:, held].tocsr(), splu(k_ff))
+
+    def profile(self, heights: np.ndarray) -> np.ndarray:
+        """z0 (m, rad) on all DOFs with the supports at ``heights`` (m)."""
+        prescribed = np.zeros(self.n_full)
+        prescribed[self.support_w] = heights
+        if not self.load_free.any() and not prescribed.any():
+            return prescribed
+        profile = prescribed.copy()
+        profile[~self.held] = self.factor.solve(self.load_free - self.coupling @ prescribed[self.held])
+        return profile

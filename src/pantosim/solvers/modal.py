@@ -54,9 +54,8 @@ class Stepper:
         omega2 = (2 * np.pi * freqs) ** 2
         self._phi, self._omega2, self._cmod, self._band = phi, omega2, cmod, band
         probe_rows = _mode_rows(phi, system.probe_dofs, system.probe_weights)
-        self._fixed = _kernel.Fixed(np.ascontiguousarray(probe_rows.T), np.ascontiguousarray(probe_res.T),
-                                    np.ascontiguousarray(phi[supports[self._free_supports]].T),
-                                    np.ascontiguousarray(support_res.T))
+        self._fixed = _kernel.Fixed(np.ascontiguousarray(probe_rows.T), probe_res,
+                                    np.ascontiguousarray(phi[supports[self._free_supports]].T), support_res)
         m, n_r = len(freqs), system.rows.count
         self._state = self._fresh_state()
         self._work = _kernel.allocate_work(m, system.chain_dofs, n_r, len(system.moving_forces),
@@ -141,10 +140,11 @@ class Stepper:
 
 
 def _modal_model(catenary, freqs, phi, free_supports):
-    """The residual band, the support residual columns and the modal damping of a catenary."""
+    """The residual band, the support residual columns (n_dofs, S) and the modal damping of a
+    catenary."""
     unit = np.zeros((len(free_supports), catenary.n_dofs))
     unit[np.arange(len(free_supports)), catenary.support_dofs[free_supports]] = 1.0
-    return (residual_band(catenary, freqs, phi), residual_columns(catenary, freqs, phi, unit),
+    return (residual_band(catenary, freqs, phi), np.ascontiguousarray(residual_columns(catenary, freqs, phi, unit).T),
             np.einsum("ij,ij->j", phi, catenary.damping @ phi))
 
 
@@ -152,7 +152,7 @@ def _probe_residual(system, freqs, phi):
     loads = np.zeros((len(system.probe_x), system.catenary.n_dofs))
     for r in range(len(system.probe_x)):
         np.add.at(loads[r], system.probe_dofs[r], system.probe_weights[r])
-    return residual_columns(system.catenary, freqs, phi, loads)
+    return np.ascontiguousarray(residual_columns(system.catenary, freqs, phi, loads).T)
 
 
 def _mode_rows(phi, dofs, weights) -> np.ndarray:
