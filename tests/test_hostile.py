@@ -120,9 +120,16 @@ def test_contact_stiffer_than_the_cutoff_is_refused_for_the_modal_solver_only(tm
     assert not sanity(case, "direct")[0]
 
 
-def test_numerically_impossible_model_is_a_clear_error(tmp_case):
-    path = tmp_case(replace('preset = "seed-ac-rigid"', 'preset = "seed-ac-rigid"\nbending_stiffness = 1e300'))
-    assert_refused(run(path), path, "catenary", "cannot be solved numerically")
+@pytest.mark.parametrize(("key", "value", "reason"), [
+    ("bending_stiffness", "1e300", "no railway quantity is"),
+    ("suspension", "{ mass = 25.68, stiffness = 1e-12 }", "cannot be solved numerically"),
+    ("mass_per_length", "1e15", "at rest the line's height varies by"),
+])
+def test_numerically_impossible_model_is_a_clear_error(tmp_case, key, value, reason):
+    path = tmp_case(replace('preset = "seed-ac-rigid"', f'preset = "seed-ac-rigid"\n{key} = {value}'))
+    result = run(path)
+    assert result.exit_code == 2 and reason in result.output and "Traceback" not in result.output, result.output
+    assert f"{path}: catenary" in result.output
 
 
 def test_deeply_nested_override_is_refused(tmp_case):

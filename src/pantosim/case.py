@@ -16,26 +16,57 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
 from . import presets
 from .errors import CaseError
 
 # Strict scalars: a boolean or a string is never taken for a number (``speed_kmh = true`` is an
 # error, not 1 km/h); an integer is a valid float. Lists still validate into tuples.
-FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False)]
-PositiveFloat = Annotated[FiniteFloat, Field(gt=0)]
+# Magnitudes are bounded far beyond any railway quantity in SI units, so that products of them
+# stay finite; a positive quantity is at least 1e-12 (a smaller one would be a zero in disguise).
+MAX_MAGNITUDE = 1e15
+MIN_POSITIVE = 1e-12
+
+
+def _not_huge(value: float) -> float:
+    if abs(value) > MAX_MAGNITUDE:
+        raise ValueError(f"{value:g} is beyond {MAX_MAGNITUDE:g} in magnitude: no railway quantity is, in SI units")
+    return value
+
+
+def _moving(speed_kmh: float) -> float:
+    if speed_kmh < MIN_SPEED_KMH:
+        raise ValueError(f"{speed_kmh:g} km/h is below {MIN_SPEED_KMH:g} km/h: the train would be standing still")
+    return speed_kmh
+
+
+def _not_tiny(value: float) -> float:
+    if value < MIN_POSITIVE:
+        raise ValueError(f"{value:g} is below {MIN_POSITIVE:g}: too small to be other than zero, which is not allowed")
+    return value
+
+
+FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False), AfterValidator(_not_huge)]
+PositiveFloat = Annotated[FiniteFloat, Field(gt=0), AfterValidator(_not_tiny)]
 NonNegativeFloat = Annotated[FiniteFloat, Field(ge=0)]
 Count = Annotated[int, Strict(), Field(ge=0)]
 Flag = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 MAX_SPEED_KMH = 1000.0  # beyond any railway (the wheel-on-rail record is 574.8 km/h)
-Speed = Annotated[PositiveFloat, Field(le=MAX_SPEED_KMH)]  # km/h
+MIN_SPEED_KMH = 0.01  # a slower train is standing still
+Speed = Annotated[FiniteFloat, Field(gt=0, le=MAX_SPEED_KMH), AfterValidator(_moving)]  # km/h
 EndCondition = Literal["free", "pinned", "clamped"]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def capped(count: float) -> int:
+    """A count computed in floating point, as an int: absurd or overflowed counts become 10¹⁸,
+    which every limit refuses."""
+    return int(count) if count < 1e18 else 10**18  # also for inf; NaN cannot arise from valid keys
 
 
 # --------------------------------------------------------------------------- catenary
@@ -105,12 +136,12 @@ class RigidCatenary(_Strict):
         """What the model will hold, known before it is built: DOFs, supports, lumped masses
         and (an over-estimate of) the modes below ``cutoff_hz``: the bar's bending modes up to
         wavenumber (ω²ρA/EI)^¼, plus one per suspension."""
-        per_span = max(1, math.ceil(self.span / self.element_length - 1e-9))
-        masses = sum(1 if pm.every is None else math.floor(max(self.length - pm.offset, 0.0) / pm.every) + 1
+        per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
+        masses = sum(1 if pm.every is None else capped(max(self.length - pm.offset, 0.0) / pm.every) + 1
                      for pm in self.point_masses)
         wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
         dofs = 2 * (per_span * self.n_spans + 1)
-        modes = min(dofs, int(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
+        modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
         return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes}
 
     def problems(self) -> list[tuple[str, str]]:

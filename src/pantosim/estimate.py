@@ -18,6 +18,7 @@ from .train import case_trajectory, steps_until
 
 DEFAULT_MAX_STEPS = 5e7
 FLOAT = 8  # bytes
+FIXED_BYTES = 16 * 2**20  # Python objects, caches and buffers of any run, however small
 SOLVE_BLOCK = 6 * 256  # banded solves take 256 load columns at a time, with their work copies
 
 
@@ -30,7 +31,7 @@ class Footprint:
 
     @property
     def bytes(self) -> int:
-        return sum(self.parts.values())
+        return FIXED_BYTES + sum(self.parts.values())
 
     @property
     def largest(self) -> str:

@@ -13,12 +13,15 @@ import numpy as np
 from . import __version__
 from ._atomic import folder_atomically
 from .contact import contact_force
+from .errors import SimulationDiverged
 from .solvers.history import History
 from .statistics import force_statistics, lowpass
 from .system import System
 
 if TYPE_CHECKING:
     import xarray as xr
+
+MAX_CONTACT_FORCE = 1e5  # N: ten tonnes; a run that gets there has run away, whatever its cause
 
 UNITS = {
     "time": "s",
@@ -127,6 +130,11 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
     time = np.arange(n_steps) * system.dt
     rows = system.rows
     row_force = contact_force(out.gap, rows.stiffness)  # (n, R)
+    if row_force.size and row_force.max() > MAX_CONTACT_FORCE:
+        step = int(np.argmax(row_force.max(axis=1)))
+        raise SimulationDiverged(float(time[step]), float(train_x[step]),
+                                 f"a contact force reached {row_force[step].max():.3g} N, beyond any pantograph "
+                                 f"({MAX_CONTACT_FORCE:.0e} N)")
     force = np.empty((len(names), n_steps))
     head = np.full((len(names), n_steps), np.nan)
     wire = np.empty((len(names), n_steps))

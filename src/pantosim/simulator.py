@@ -46,6 +46,21 @@ class SimulatorState:
     n_steps: int
 
 
+MAX_STATIC_RANGE = 2.0  # m: the heights of a contact line at rest stay within this of each other
+
+
+def _check_static_shape(catenary) -> None:
+    """Refuse a line whose rest shape is no contact line (a bar so soft that it sags metres
+    under its own weight), before anything runs against it."""
+    x0, x1 = catenary.extent
+    heights = catenary.static_height(np.linspace(x0, x1, 4001))
+    spread = float(np.ptp(heights))
+    if not spread <= MAX_STATIC_RANGE:
+        raise CaseError(f"at rest the line's height varies by {spread:.3g} m (under its own weight and the support "
+                        f"heights), more than {MAX_STATIC_RANGE:g} m: check bending_stiffness, mass_per_length, span "
+                        "and the suspension", key="catenary")
+
+
 class Simulator:
     """A case prepared for time stepping. Nothing runs until ``advance``.
 
@@ -77,6 +92,7 @@ class Simulator:
     def _prepare(self, case: Case) -> None:
         """Assemble the system, the solver and the working heights."""
         self.system = build_system(case)
+        _check_static_shape(self.system.catenary)
         self._trajectory = self.system.planned_trajectory()
         self._bases: list[BaseMotion] = self.system.base_motions()
         self.n_steps = self.system.planned_steps(self._trajectory)

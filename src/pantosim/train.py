@@ -92,7 +92,8 @@ def case_trajectory(case) -> Trajectory:
 
 def steps_until(trajectory: Trajectory, end_x: float, dt: float) -> int:
     """Number of steps (the first at t = 0 included) until the train reaches ``end_x``."""
-    return int(np.floor(trajectory.time_at(end_x) / dt * (1 + 1e-12))) + 1
+    steps = np.floor(trajectory.time_at(end_x) / dt * (1 + 1e-12))
+    return int(min(steps, 1e18)) + 1  # capped: an absurd count is refused by the limits, not overflowed
 
 
 class BaseMotion:
