@@ -172,8 +172,10 @@ def test_missing_file_and_bad_override(tmp_path, tmp_case):
 
 
 def test_diverging_run_says_when_and_where(tmp_case):
-    # an absurd uplift overflows the first step: the run must stop and say so, not write NaNs
-    result = invoke("run", tmp_case(VALID.replace("static = 90.0 }", "static = 1e15 }")), "--quiet")
+    # suspensions of 1 N/m let the pantographs push the bar up by metres: a run away, though
+    # every number stays finite; the run must stop and say so, not write absurd statistics
+    soft = VALID.replace('preset = "seed-ac-rigid"', 'preset = "seed-ac-rigid"\nsuspension = { stiffness = 1.0 }')
+    result = invoke("run", tmp_case(soft), "--quiet")
     assert result.exit_code == 3, result.output
     assert "diverged at t =" in result.output and "x =" in result.output
     assert "Traceback" not in result.output

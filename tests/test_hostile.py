@@ -156,3 +156,32 @@ def test_bad_sweeps_are_refused(tmp_path, sweep, reason):
     result = CliRunner().invoke(main, ["study", str(study), "--out", str(tmp_path / "out"), "--quiet"])
     assert result.exit_code == 2, result.output
     assert "Traceback" not in result.output and reason in result.output and "sweep." in result.output
+
+
+FORCE_CASE = """
+[catenary]
+preset = "seed-ac-rigid"
+n_spans = 4
+element_length = 0.4
+gravity = false
+suspension = { mass = 25.68, stiffness = 500.0 }
+[[pantographs]]
+model = "force"
+uplift = { static = 5e3 }
+[run]
+speed_kmh = 100.0
+dt = 5e-4
+skip_spans = 1
+"""
+
+
+@pytest.mark.parametrize("solver", ["modal", "direct"])
+def test_a_moving_force_run_that_runs_away_is_stopped(tmp_case, solver):
+    result = run(tmp_case(FORCE_CASE), "--solver", solver)
+    assert result.exit_code == 3, result.output
+    assert "diverged at t =" in result.output and "beyond 5 m" in result.output
+
+
+def test_an_uplift_beyond_any_pantograph_is_refused(tmp_case):
+    path = tmp_case(FORCE_CASE.replace("static = 5e3", "static = 1e14"))
+    assert_refused(run(path), path, "pantographs.leading.uplift", "beyond any pantograph")

@@ -234,3 +234,16 @@ def test_inputs_set_before_the_first_step_restart_from_scratch(solver):
     tabled = make_case(level, [two_pantographs()[0], {**two_pantographs()[1],
                                                       "base_motion": {"table": [[0.0, -3e-2], [9.0, -3e-2]]}}], run)
     assert_same(histories(simulate(tabled, solver=solver)), histories(driven.result()))
+
+
+@pytest.mark.parametrize("solver", ["modal", "direct"])
+def test_a_driven_input_that_overflows_stops_the_run_saying_when_and_where(solver):
+    """Non-finite or runaway values inside the time loop stop it (the case itself is sound)."""
+    from pantosim import SimulationDiverged
+
+    case = make_case(line(), two_pantographs(), {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1, "solver": solver})
+    sim = Simulator(case)
+    sim.advance(steps=50)
+    sim.set_base("leading", 1e300, 1e300)  # a broken outside model
+    with pytest.raises(SimulationDiverged, match=r"diverged at t = 0\.01"):
+        sim.advance(steps=50)

@@ -21,7 +21,9 @@ from .system import System
 if TYPE_CHECKING:
     import xarray as xr
 
-MAX_CONTACT_FORCE = 1e5  # N: ten tonnes; a run that gets there has run away, whatever its cause
+# a run that gets beyond these has run away, whatever its cause
+MAX_CONTACT_FORCE = 1e5  # N: ten tonnes
+MAX_DISPLACEMENT = 5.0  # m: beyond any pantograph's working range
 
 UNITS = {
     "time": "s",
@@ -130,11 +132,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
     time = np.arange(n_steps) * system.dt
     rows = system.rows
     row_force = contact_force(out.gap, rows.stiffness)  # (n, R)
-    if row_force.size and row_force.max() > MAX_CONTACT_FORCE:
-        step = int(np.argmax(row_force.max(axis=1)))
-        raise SimulationDiverged(float(time[step]), float(train_x[step]),
-                                 f"a contact force reached {row_force[step].max():.3g} N, beyond any pantograph "
-                                 f"({MAX_CONTACT_FORCE:.0e} N)")
+    _refuse_runaway(time, train_x, row_force, np.column_stack([out.collector, out.force_wire]), support_max)
     force = np.empty((len(names), n_steps))
     head = np.full((len(names), n_steps), np.nan)
     wire = np.empty((len(names), n_steps))
@@ -237,6 +235,23 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         return dataset
 
     return Result(dataset=build_dataset, summary=summary)
+
+
+def _refuse_runaway(time, train_x, row_force, heights, support_max) -> None:
+    """Stop with SimulationDiverged where a run has run away though every number is finite:
+    contact forces beyond any pantograph, or heads, wires or supports metres from rest."""
+    checks = [(row_force, MAX_CONTACT_FORCE, "a contact force reached {:.3g} N", "N"),
+              (np.abs(heights), MAX_DISPLACEMENT, "a pantograph head or the wire under a moving force reached "
+                                                  "z = {:.3g} m", "m")]
+    for values, limit, text, unit in checks:
+        if values.size and values.max() > limit:
+            step = int(np.argmax(values.max(axis=1)))
+            raise SimulationDiverged(float(time[step]), float(train_x[step]),
+                                     text.format(values[step].max()) + f", beyond {limit:g} {unit}")
+    finite = support_max[np.isfinite(support_max)]
+    if finite.size and finite.max() > MAX_DISPLACEMENT:
+        raise SimulationDiverged(float(time[-1]), float(train_x[-1]), f"a support rose by {finite.max():.3g} m, "
+                                 f"beyond {MAX_DISPLACEMENT:g} m")
 
 
 def sha256(path: Path) -> str:

@@ -16,6 +16,7 @@ import math
 
 STEPS_WARN = 20  # steps per period below which the period error exceeds about 1 %
 STEPS_REFUSE = 2  # steps per period below which the frequency is not represented
+MAX_UPLIFT = 1e4  # N: ten times the largest static uplift of any pantograph in service
 WINDOW_CYCLES = 10  # filter periods the analysis window should hold at the least
 
 
@@ -51,8 +52,15 @@ def sanity(case, solver: str | None = None) -> tuple[list[tuple[str, str]], list
                            f"modal solver cannot follow the contact; raise run.mode_cutoff_hz above "
                            f"{contact_hz:.3g} Hz or use run.solver = \"direct\""))
 
-    x0, x1 = case.window
     fastest = run.speed_kmh if run.speed_profile is None else max(v for _, v in run.speed_profile)
+    for panto in case.pantographs:
+        uplift = panto.uplift.force(fastest)
+        if uplift > MAX_UPLIFT:
+            refuse.append((f"pantographs.{panto.name}.uplift", f"the uplift reaches {uplift:.3g} N at "
+                                                              f"{fastest:g} km/h, beyond any pantograph "
+                                                              f"({MAX_UPLIFT:g} N)"))
+
+    x0, x1 = case.window
     duration = (x1 - x0) / (fastest / 3.6)
     if duration * run.filter_hz < WINDOW_CYCLES:
         warn.append(("run.skip_spans", f"the analysis window lasts {duration:.3g} s, under {WINDOW_CYCLES} periods of "

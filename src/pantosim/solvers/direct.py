@@ -22,6 +22,7 @@ from ..linalg import BandedCholesky
 from ..system import Chunk, System
 from .history import ChunkOutputs
 
+RUNAWAY_GAP = 1e30  # m: a contact gap beyond this has run away (the modal kernel's bound too)
 NAME = "direct"
 
 
@@ -164,6 +165,9 @@ class Stepper:
                     if n_r and resolve_active_set(g.T @ z, d0, self._kappa, state.active, multiplier, gap, work) < 0:
                         raise SimulationDiverged(float(chunk.time[i]), float(chunk.train_x[i]),
                                                  "contact active set did not settle")
+                    if not np.abs(gap).max(initial=0.0) <= RUNAWAY_GAP:  # false for NaN too
+                        raise SimulationDiverged(float(chunk.time[i]), float(chunk.train_x[i]),
+                                                 "non-finite or runaway contact gap in the direct solver")
                     u_new = u_free + z @ multiplier
                     a = a0 * (u_new - u_pred)
                     v = v_pred + gamma * dt * a
