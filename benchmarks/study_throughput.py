@@ -64,10 +64,16 @@ def main() -> None:
     parser.add_argument("--full-cases", type=int, default=100, help="cases of the full-histories run")
     args = parser.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    rate = loop_rate()
-    print(f"single-process loop rate: {rate:.1f} simulated s per wall s (median of 5, reference case)")
-    for histories, n in (("none", args.n), ("full", min(args.n, args.full_cases))):
-        found = run(n, args.workers, histories)
+    # the loop rate before and after the studies: this machine's speed drifts between minutes
+    before = loop_rate()
+    runs = {histories: run(n, args.workers, histories)
+            for histories, n in (("none", args.n), ("full", min(args.n, args.full_cases)))}
+    after = loop_rate()
+    rate = statistics.mean([before, after])
+    print(f"single-process loop rate: {rate:.1f} simulated s per wall s (reference case; mean of {before:.1f} "
+          f"before and {after:.1f} after the studies, each the median of 5 runs)")
+    for histories, found in runs.items():
+        n = found["cases"]
         aggregate = found["simulated"] / found["wall"]
         print(f"histories = {histories!r}: {n} cases on {args.workers} workers in {found['wall']:.1f} s wall, "
               f"{found['simulated']:.0f} s simulated")

@@ -292,3 +292,56 @@ def test_an_interrupted_run_exits_130_and_leaves_no_half_run(tmp_case, tmp_path,
         _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and not out.exists()
+
+
+@pytest.mark.slow
+def test_a_lost_dask_worker_is_survived(tmp_path):
+    """A worker of a Dask LocalCluster killed mid-study: its tasks run elsewhere (or on the
+    restarted worker), nothing finished is lost, no case fails."""
+    import threading
+
+    from distributed import Client, LocalCluster
+
+    path = write_study(tmp_path, [40, 50, 60, 70, 80, 90], base=SLOW_BASE)
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+        found = {}
+        runner = threading.Thread(target=lambda: found.update(outcome=run_study(
+            load_study(path), out, scheduler=cluster.scheduler_address)))
+        runner.start()
+        deadline = time.time() + 120
+        while time.time() < deadline and not list((out / "cases").glob("*/summary.json")):
+            time.sleep(0.05)
+        finished_before = {p.parent.name for p in (out / "cases").glob("*/summary.json")}
+        os.kill(pids[0], signal.SIGKILL)
+        runner.join(timeout=300)
+    outcome = found["outcome"]
+    assert finished_before, "no case finished before the kill"
+    assert not outcome.failures and len(outcome.summaries) == 6
+    assert finished_before <= set(outcome.summaries)
+
+
+def test_a_study_s_histories_open_lazily_from_one_store(tmp_path):
+    import dask.array
+
+    from pantosim import open_study_histories
+    from pantosim.report import finish_study
+
+    path = write_study(tmp_path, [40, 80, 120])
+    out = tmp_path / "out"
+    outcome = run_study(load_study(path), out, workers=2)
+    finish_study(outcome)
+    store = open_study_histories(out)
+    assert dict(store.sizes) == {"case": 3, "pantograph": 2, "sample": max(
+        s["run"]["steps"] for s in outcome.summaries.values())}
+    assert isinstance(store.contact_force_filtered.data, dask.array.Array)  # lazily, a chunk per case
+    assert sorted(store["run.speed_kmh"].values.tolist()) == [40.0, 80.0, 120.0]
+    for index, case_id in enumerate(store.case.values):
+        with xr.open_dataset(out / "cases" / case_id / "result.nc") as one:
+            n = one.sizes["time"]
+            np.testing.assert_array_equal(store.contact_force_filtered[index, :, :n].values,
+                                          one.contact_force_filtered.values)
+            np.testing.assert_array_equal(store.time[index, :n].values, one.time.values)
+            assert np.isnan(store.contact_force_filtered[index, :, n:].values).all()

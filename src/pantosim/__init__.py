@@ -8,6 +8,7 @@ Public API:
   ``set_speed``, ``set_base``, ``result``).
 - ``Result``: ``.dataset`` (xarray), ``.summary`` (dict of summary.json), ``.save(dir)``.
 - ``open_result(path) -> Result``: re-open a saved run folder or result.nc, checked.
+- ``open_study_histories(study_dir)``: a study's histories, case × pantograph × sample, lazily.
 - ``CaseError``, ``SimulationDiverged``: the errors callers should expect.
 """
 
@@ -23,6 +24,7 @@ from .errors import CaseError, SimulationDiverged
 from .results import Result, open_result
 from .simulation import simulate
 from .simulator import Simulator, SimulatorState
+from .study_store import open_study_histories
 
 __all__ = [
     "Case",
@@ -35,5 +37,6 @@ __all__ = [
     "case_from_dict",
     "load_case",
     "open_result",
+    "open_study_histories",
     "simulate",
 ]

@@ -43,12 +43,15 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 
 
 @contextlib.contextmanager
-def folder_atomically(target: str | Path) -> Iterator[Path]:
+def folder_atomically(target: str | Path, *, sweep: bool = True) -> Iterator[Path]:
     """Yield an empty staging folder beside ``target``; when the block ends without error the
-    staging folder replaces ``target`` as a whole (the old folder, if any, is removed)."""
+    staging folder replaces ``target`` as a whole (the old folder, if any, is removed).
+    ``sweep`` first removes dead writers' staging beside it (a study sweeps its cases' folder
+    once at its start instead: listing it per case would cost O(cases²))."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale(target.parent)
+    if sweep:
+        clean_stale(target.parent)
     staging = Path(tempfile.mkdtemp(prefix=_prefix(target), suffix=".part", dir=target.parent))
     try:
         yield staging

@@ -131,9 +131,13 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
     from . import plots
     from .span import recommend
     from .study import table_rows, write_tables
+    from .study_store import write_study_histories
 
     out = outcome.out_dir
     paths = write_tables(outcome)
+    store = write_study_histories(out, outcome.study.cases, outcome.summaries)
+    if store is not None:
+        paths["histories"] = store
     rows = table_rows(outcome)
     study = outcome.study
     figures: dict[str, Path] = {}

@@ -211,7 +211,7 @@ def run_case(case_data: dict, case_dir: str) -> dict:
 
     case = case_from_dict(case_data)
     result = simulate(case)
-    with folder_atomically(case_dir) as staging:
+    with folder_atomically(case_dir, sweep=False) as staging:  # the study swept cases/ at its start
         result.write_files(staging, csv=False, extra={"case.json": json.dumps(case.to_toml_dict(), indent=2)})
     return result.summary
 
