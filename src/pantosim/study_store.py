@@ -54,8 +54,9 @@ def write_study_histories(out_dir: Path, cases: list, summaries: dict) -> Path |
             store.createVariable("replicate", "i8", ("case",))[:] = [item.replicate for item in kept]
             for axis in axes:
                 values = [item.axes[axis] for item in kept]
-                kind = str if any(isinstance(v, str) for v in values) else "f8"
-                store.createVariable(axis, kind, ("case",))[:] = np.array(values, dtype=object if kind is str else float)
+                text = any(isinstance(v, str) for v in values)
+                store.createVariable(axis, str if text else "f8", ("case",))[:] = np.array(
+                    values, dtype=object if text else float)
             time = store.createVariable("time", "f8", ("case", "sample"), chunksizes=chunks[::2], fill_value=np.nan)
             time.units = units["time"]
             targets = {}
