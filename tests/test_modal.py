@@ -134,3 +134,25 @@ def test_compiled_kernel_matches_pure_python_path():
     # rounding differs (fast-math reassociation), so compare to the signal's scale, as for the force
     probe_c, probe_p = np.array(compiled["probe"]), np.array(python["probe"])
     assert np.abs(probe_c - probe_p).max() < 1e-9 * np.abs(probe_p).max()
+
+
+@pytest.mark.parametrize("ends", ["free", "pinned", "clamped"])
+def test_self_residual_pass_equals_the_band_lookup(ends):
+    """The per-chunk pass that reads each element's block of G once gives, at every point,
+    exactly what the band lookup of each pair gives (held end DOFs included)."""
+    from pantosim.case import RigidCatenary
+    from pantosim.catenary import build_catenary
+    from pantosim.modes import catenary_modes, residual_band
+    from pantosim.solvers import _kernel
+
+    model = build_catenary(RigidCatenary.model_validate(line(n_spans=3, ends=ends)))
+    freqs, phi = catenary_modes(model, cutoff_hz=100.0)
+    band = residual_band(model, freqs, phi)
+    x = np.linspace(0.0, model.length, 1201)[:, None] + np.array([0.0, 0.37])[None, :]
+    dofs, weights = model.locate(np.clip(x, 0.0, model.length))
+    pairs = np.empty((len(x), 2, 2))
+    _kernel.residual_matrix(band, dofs, weights, pairs)
+    diagonal = np.empty((len(x), 2))
+    _kernel.residual_diagonal(band, dofs, weights, diagonal)
+    np.testing.assert_allclose(diagonal, np.diagonal(pairs, axis1=1, axis2=2), rtol=1e-12, atol=0)
+    assert (diagonal >= -1e-15 * diagonal.max()).all() and diagonal.max() > 0  # a flexibility (0 where held)

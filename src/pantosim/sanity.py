@@ -41,7 +41,7 @@ def sanity(case, solver: str | None = None) -> tuple[list[tuple[str, str]], list
     heads = {p.name: math.sqrt(case.contact.stiffness / p.masses[0]) / (2 * math.pi)
              for p in case.pantographs if p.model == "lumped"}
     if heads:
-        name = max(heads, key=heads.get)  # the stiffest head on its contact spring
+        name = max(heads, key=heads.get)  # the head with the highest contact frequency
         contact_hz = heads[name]
         # the contact oscillation is excited in every run with contact: refused when not resolved
         resolve(contact_hz, "run.dt", f"pantograph {name!r}'s head on the contact spring", may_refuse=True)

@@ -6,8 +6,14 @@ combination) or ``"zip"`` (values side by side), and ``replicates`` (each replic
 ``catenary.seed`` to its index, so random irregularities differ between them).
 
 Every finished case is written at once under ``DIR/cases/<case id>/`` by renaming a complete
-folder into place; the id is a hash of the resolved case, so a rerun skips finished cases and
-runs a changed case again. A case that raises is recorded under ``DIR/failed/<case id>.json``.
+folder into place; the id is a hash of the resolved case, so a rerun skips finished cases
+(after checking their files against the SHA-256 in their summary) and runs a changed or
+damaged case again. A case that raises is recorded under ``DIR/failed/<case id>.json``.
+
+Cases go to workers in batches, a few batches per worker in flight. A worker marks each case
+it starts (``cases/.<id>.started``, holding its pid), so that when a worker dies the case it
+was running is charged and the others it took down with it are simply run again. One study
+at a time holds ``DIR/.lock``.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ import os
 import signal
 import traceback
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -387,26 +393,46 @@ def _run_local(workers: int, todo: list[StudyCase], out: Path, record) -> None:
     pending = list(todo)
     while pending:
         pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), initializer=worker_init)
-        futures = {pool.submit(run_batch, _payloads(batch, out)): batch for batch in _batches(pending, workers)}
-        processes = dict(getattr(pool, "_processes", None) or {})  # every worker exists once all is submitted
-        pending, lost = [], []
         try:
-            for future in as_completed(futures):
-                batch = futures[future]
-                try:
-                    answers = future.result()
-                except BrokenProcessPool:
-                    lost += batch
-                    continue
-                for item, answer in zip(batch, answers):
-                    record(item, answer)
+            lost, unsubmitted, exits = _run_pool(pool, _batches(pending, workers), 2 * workers, out, record)
         except BaseException:
             _stop(pool)
             raise
-        pool.shutdown(wait=True)  # after a death: the pool has ended the other workers too
-        if lost:
-            exits = {pid: process.exitcode for pid, process in processes.items()}
-            pending = _after_death(lost, out, deaths, exits, record)
+        pending = (_after_death(lost, out, deaths, exits, record) if lost else []) + unsubmitted
+
+
+def _run_pool(pool: ProcessPoolExecutor, batches: list, window: int, out: Path, record):
+    """Run batches on ``pool``, ``window`` at a time in flight (memory and Ctrl-C stay small for
+    any study). Returns the cases lost with a worker's death, the cases never submitted, and
+    the workers' exit codes by pid."""
+    queue = iter(batches)
+    in_flight: dict = {}
+    processes: dict = {}
+    lost: list[StudyCase] = []
+
+    def submit_next() -> None:
+        batch = next(queue, None)
+        if batch is not None:
+            in_flight[pool.submit(run_batch, _payloads(batch, out))] = batch
+            processes.update(getattr(pool, "_processes", None) or {})
+
+    for _ in range(window):
+        submit_next()
+    while in_flight:
+        done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+        for future in done:
+            batch = in_flight.pop(future)
+            try:
+                answers = future.result()
+            except BrokenProcessPool:
+                lost += batch
+                continue
+            for item, answer in zip(batch, answers):
+                record(item, answer)
+            if not lost:
+                submit_next()
+    pool.shutdown(wait=True)  # after a death: the pool has ended the other workers too
+    return lost, [item for batch in queue for item in batch], {pid: p.exitcode for pid, p in processes.items()}
 
 
 def _after_death(lost: list[StudyCase], out: Path, deaths: dict, exits: dict, record) -> list[StudyCase]:
@@ -431,8 +457,9 @@ def _after_death(lost: list[StudyCase], out: Path, deaths: dict, exits: dict, re
             count = deaths[item.case_id]
             count[bystander] += 1
             if count[0] > WORKER_RETRIES or count[1] > BYSTANDER_RETRIES:
+                beside = f", and was ended {count[1]} times beside another that died" if count[1] else ""
                 record(item, {"error": f"its worker process died {count[0]} times while running it (killed, or out "
-                                       f"of memory), and was ended {count[1]} times beside another that died"})
+                                       f"of memory){beside}"})
                 continue
         again.append(item)
     return again
@@ -524,7 +551,6 @@ def write_tables(outcome: StudyOutcome) -> dict[str, Path]:
                          description="contact-force statistics over the sweep axes (filtered, per EN 50317)")
     write_atomic(paths["netcdf"], lambda tmp: dataset.to_netcdf(tmp))
     return paths
-
 
 
 def study_summary(out_dir: str | Path) -> list[dict]:

@@ -66,6 +66,7 @@ class Rows(NamedTuple):
     dofs: np.ndarray  # (n, R, 4) int
     weights: np.ndarray  # (n, R, 4)
     surface: np.ndarray  # (n, R) m
+    self_residual: np.ndarray  # (n, R) N_rᵀ G N_r: the left-out modes' flexibility at each row, m/N
 
 
 class Loads(NamedTuple):
@@ -201,7 +202,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     active set that did not settle)."""
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
-    collector, stiffness, rdofs, rweights, surface = rows
+    collector, stiffness, rdofs, rweights, surface, rself = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response = loads
     probe_rows_t, probe_res, support_rows_t, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
@@ -258,7 +259,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
-            h[r, r] = self_ + pantograph + _residual_pair(band, rdofs, rweights, i, r, r) / weight
+            h[r, r] = self_ + pantograph + rself[i, r] / weight
             if r > 0:
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
@@ -453,6 +454,34 @@ def mode_rows(phi, dofs, weights, out):
         w0, w1, w2, w3 = weights[p, 0], weights[p, 1], weights[p, 2], weights[p, 3]
         for j in range(phi.shape[1]):
             out[p, j] = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def residual_diagonal(band, dofs, weights, out):
+    """out[s, p] = N_pᵀ G N_p at the points (S, N, 4) of each sample s (m/N). A point stays in
+    an element over many samples: the element's 4×4 block of G is read from the band once per
+    change of element (in the step loop, these band reads missed the cache at every step)."""
+    half = band.shape[1] // 2
+    block = np.zeros((4, 4))
+    last = np.empty(4, dtype=np.int64)
+    for p in range(dofs.shape[1]):
+        last[:] = -1  # held DOFs read as 0, so no single DOF names an element: compare all four
+        for s in range(dofs.shape[0]):
+            if (dofs[s, p, 0] != last[0] or dofs[s, p, 1] != last[1] or dofs[s, p, 2] != last[2]
+                    or dofs[s, p, 3] != last[3]):
+                for k in range(4):
+                    last[k] = dofs[s, p, k]
+                for k in range(4):
+                    for idx in range(4):
+                        offset = dofs[s, p, idx] - dofs[s, p, k]
+                        block[k, idx] = band[dofs[s, p, k], offset + half] if -half <= offset <= half else 0.0
+            total = 0.0
+            for k in range(4):
+                row = 0.0
+                for idx in range(4):
+                    row += block[k, idx] * weights[s, p, idx]
+                total += weights[s, p, k] * row
+            out[s, p] = total
 
 
 @njit(cache=True, fastmath=FASTMATH)

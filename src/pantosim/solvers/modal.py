@@ -117,7 +117,10 @@ class Stepper:
         coef, modes, chain = operators
         s = self.system
         out = ChunkOutputs.allocate(chunk.size, s.rows.count, len(s.moving_forces), len(s.probe_x))
-        rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, chunk.row_dofs, chunk.row_weights, chunk.row_surface)
+        self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
+        _kernel.residual_diagonal(self._band, chunk.row_dofs, chunk.row_weights, self_residual)
+        rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, chunk.row_dofs, chunk.row_weights, chunk.row_surface,
+                            self_residual)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         loads = _kernel.Loads(chunk.force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
                               chunk.pantograph_load, response)
