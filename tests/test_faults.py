@@ -58,11 +58,24 @@ def test_a_new_run_replaces_every_file_and_dead_writers_leftovers_go(tmp_case, t
     assert invoke("run", path, "--out", out, "--quiet").exit_code == 0
     stale = tmp_path / ".out.999999999.abcd.part"  # a staging folder whose writer died
     stale.mkdir()
-    (out / "extra.txt").write_text("from an older run")
     assert invoke("run", path, "--out", out, "--quiet", "--set", "run.speed_kmh=60").exit_code == 0
     assert not stale.exists()
     assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv"}
     assert json.loads((out / "summary.json").read_text())["run"]["speed_kmh"] == 60
+
+
+def test_a_folder_that_is_not_a_run_is_never_replaced(tmp_case, tmp_path):
+    path = tmp_case(VALID)
+    mine = tmp_path / "work"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("an engineer's own file")
+    result = invoke("run", path, "--out", mine, "--quiet")
+    assert result.exit_code == 2 and "not a run's (notes.txt)" in result.output
+    assert [p.name for p in mine.iterdir()] == ["notes.txt"]
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    result = invoke("run", path, "--out", afile, "--quiet")
+    assert result.exit_code == 2 and "is a file" in result.output and afile.read_text() == "x"
 
 
 @pytest.mark.parametrize(("code", "said"), [(errno.ENOSPC, "No space left"), (errno.EROFS, "Read-only")])

@@ -69,10 +69,12 @@ def run(case_file, out_dir, overrides, solver, quiet):
     """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics.
 
     The output folder is replaced as a whole: it holds the previous run or this one."""
+    from .results import check_replaceable
     from .simulation import simulate
 
     case = load_case(case_file, list(overrides))
     out_dir = out_dir or Path("results") / case_file.stem
+    check_replaceable(out_dir)  # before the run, not after it
     try:  # problems only the models find (a cut-off below the first mode) belong to the file too
         result = _with_progress(lambda progress: simulate(case, solver=solver, progress=progress), quiet)
     except CaseError as err:

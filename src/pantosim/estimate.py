@@ -77,6 +77,9 @@ def footprint(case, solver: str | None = None) -> Footprint:
         "catenary.point_masses": FLOAT * 16 * 3 * size["point_masses"],
         "run.probes": FLOAT * probes * (fixed + 3 * steps + 2 * CHUNK_STEPS),
         "run.dt": FLOAT * histories,
+        # dense chain operators (mass, damping, stiffness, inverse, three Newmark folds) and the
+        # contact rows' sensitivity and active-set tableaux
+        "pantographs": FLOAT * (8 * sum(len(p.masses) for p in lumped) ** 2 + 3 * rows * (rows + 1)),
     }
     return Footprint(steps=steps, dofs=n, modes=m, parts=parts)
 

@@ -86,6 +86,7 @@ class Result:
         histories are kept) and summary.json, staged beside it and swapped in whole, so the
         folder always holds one complete run, the old or the new."""
         out = Path(out_dir)
+        check_replaceable(out)
         with folder_atomically(out) as staging:
             names = self.write_files(staging, csv=csv)
         return {kind: out / name for kind, name in names.items()}
@@ -235,6 +236,24 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         return dataset
 
     return Result(dataset=build_dataset, summary=summary)
+
+
+RUN_FILES = {"result.nc", "summary.json", "timeseries.csv"}
+
+
+def check_replaceable(out: Path) -> None:
+    """A run replaces its output folder as a whole: refuse a folder that holds anything but a
+    run's files (``--out .`` must never empty a working directory)."""
+    from .errors import CaseError
+
+    if out.exists() and not out.is_dir():
+        raise CaseError(f"{str(out)!r} is a file, not a folder", key="--out")
+    if out.is_dir():
+        foreign = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise CaseError(f"{str(out)!r} holds files that are not a run's ({shown}); a run replaces its folder "
+                            "as a whole, so give a new or empty folder, or a previous run's", key="--out")
 
 
 def _refuse_runaway(time, train_x, row_force, heights, support_max) -> None:
