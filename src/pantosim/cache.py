@@ -83,6 +83,7 @@ def cached(key: tuple, compute: Callable[[], tuple[np.ndarray, ...]]) -> tuple[n
     if value is None:
         value = tuple(compute())
         _to_disk(key, value)
+    value = tuple(np.ascontiguousarray(v) for v in value)  # the kernel reads rows: C order, copied once
     while len(_MEMORY) >= MEMORY_SIZE:
         _MEMORY.pop(next(iter(_MEMORY)))
     _MEMORY[key] = value  # most recently used last
