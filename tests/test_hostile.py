@@ -185,3 +185,9 @@ def test_a_moving_force_run_that_runs_away_is_stopped(tmp_case, solver):
 def test_an_uplift_beyond_any_pantograph_is_refused(tmp_case):
     path = tmp_case(FORCE_CASE.replace("static = 5e3", "static = 1e14"))
     assert_refused(run(path), path, "pantographs.leading.uplift", "beyond any pantograph")
+
+
+def test_a_utf8_byte_order_mark_is_accepted(tmp_path):
+    path = tmp_path / "case.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + VALID.encode())
+    assert load_case(path).run.speed_kmh == 100.0

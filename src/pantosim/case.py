@@ -393,7 +393,7 @@ def read_toml(path: Path, *, key: str | None = None, what: str = "the file") -> 
     if data.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\x00" in data:
         raise fail(f"{what} is not UTF-8 text (binary, or UTF-16); save it as UTF-8")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # a byte-order mark (as some Windows editors write) is fine
     except UnicodeDecodeError as err:
         raise fail(f"{what} is not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r}); "
                    "save it as UTF-8") from None

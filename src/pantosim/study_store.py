@@ -55,8 +55,8 @@ def write_study_histories(out_dir: Path, cases: list, summaries: dict) -> Path |
             for axis in axes:
                 values = [item.axes[axis] for item in kept]
                 text = any(isinstance(v, str) for v in values)
-                store.createVariable(axis, str if text else "f8", ("case",))[:] = np.array(
-                    values, dtype=object if text else float)
+                store.createVariable(axis, str if text else "f8", ("case",))[:] = (
+                    np.array([str(v) for v in values], dtype=object) if text else np.array(values, dtype=float))
             time = store.createVariable("time", "f8", ("case", "sample"), chunksizes=chunks[::2], fill_value=np.nan)
             time.units = units["time"]
             targets = {}
