@@ -179,3 +179,15 @@ def test_diverging_run_says_when_and_where(tmp_case):
     assert result.exit_code == 3, result.output
     assert "diverged at t =" in result.output and "x =" in result.output
     assert "Traceback" not in result.output
+
+
+def test_zones_show_in_the_table_and_the_summary(tmp_case, tmp_path):
+    zone = 'zones = [{ name = "second span", start = 8.0, end = 16.0 }]'
+    text = VALID.replace("probes = [16.0]", f"probes = [16.0]\n{zone}")
+    out = tmp_path / "out"
+    result = invoke("run", tmp_case(text), "--out", out, "--quiet")
+    assert result.exit_code == 0, result.output
+    assert "zone second span [8, 16] m" in result.output
+    zones = json.loads((out / "summary.json").read_text())["zones"]
+    assert [z["name"] for z in zones] == ["second span"]
+    assert {p["name"] for p in zones[0]["pantographs"]} == {"leading", "trailing"}

@@ -247,3 +247,33 @@ def test_a_driven_input_that_overflows_stops_the_run_saying_when_and_where(solve
     sim.set_base("leading", 1e300, 1e300)  # a broken outside model
     with pytest.raises(SimulationDiverged, match=r"diverged at t = 0\.01"):
         sim.advance(steps=50)
+
+
+def test_zones_have_statistics_of_their_own():
+    """A zone's statistics are those of the samples whose contact point lies in it (checked
+    against the saved histories); a zone equal to the window repeats the window's."""
+    case = make_case(line(), two_pantographs(), {"speed_kmh": 120.0, "dt": 2e-4, "skip_spans": 1, "zones": [
+        {"name": "window", "start": 8.0, "end": 40.0}, {"name": "span 3", "start": 16.0, "end": 24.0}]})
+    result = simulate(case)
+    zones = {zone["name"]: zone for zone in result.summary["zones"]}
+    assert zones["window"]["pantographs"] == [{k: v for k, v in p.items() if k != "model"}
+                                              for p in result.summary["pantographs"]]
+    ds = result.dataset
+    for p in zones["span 3"]["pantographs"]:
+        x = ds.position.sel(pantograph=p["name"]).values
+        inside = (x >= 16.0) & (x <= 24.0)
+        filtered = ds.contact_force_filtered.sel(pantograph=p["name"]).values[inside]
+        assert p["mean"] == pytest.approx(filtered.mean(), rel=1e-12)
+        assert p["max"] == pytest.approx(filtered.max(), rel=1e-12)
+
+
+@pytest.mark.parametrize(("zones", "reason"), [
+    ([{"name": "a", "start": 20.0, "end": 10.0}], "must lie beyond start"),
+    ([{"name": "a", "start": 0.0, "end": 10.0}, {"name": "a", "start": 10.0, "end": 20.0}], "used twice"),
+    ([{"name": "a", "start": -5.0, "end": 10.0}], "beyond the line"),
+])
+def test_bad_zones_are_refused(zones, reason):
+    from pantosim import CaseError
+
+    with pytest.raises(CaseError, match=reason):
+        make_case(line(), two_pantographs(), {"speed_kmh": 120.0, "dt": 2e-4, "skip_spans": 1, "zones": zones})

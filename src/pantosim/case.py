@@ -247,6 +247,15 @@ class Contact(_Strict):
     stiffness: PositiveFloat = 82300.0  # N/m, the literature's value (see parameters.md)
 
 
+class Zone(_Strict):
+    """A stretch of line with statistics of its own: x from ``start`` to ``end`` (m), where
+    each pantograph's contact point is."""
+
+    name: Text = Field(min_length=1)
+    start: FiniteFloat  # m
+    end: FiniteFloat  # m
+
+
 class Run(_Strict):
     """How to run: speed, time step, solver, window and probes."""
 
@@ -262,6 +271,7 @@ class Run(_Strict):
     probes: list[FiniteFloat] = []  # m, x of displacement probes
     filter_hz: PositiveFloat = 20.0  # low-pass cut-off for statistics (EN 50317/50318)
     mode_cutoff_hz: PositiveFloat = 150.0  # modal solver: keep catenary modes up to here, Hz
+    zones: list[Zone] = []  # stretches with statistics of their own
 
     def problems(self) -> list[tuple[str, str]]:
         """Combinations of keys that the types cannot check: (key below run, reason) pairs."""
@@ -274,6 +284,12 @@ class Run(_Strict):
             xs = [row[0] for row in self.speed_profile]
             if any(b <= a for a, b in itertools.pairwise(xs)):
                 found.append(("speed_profile", "positions must increase strictly"))
+        names = [zone.name for zone in self.zones]
+        for i, zone in enumerate(self.zones):
+            if zone.end <= zone.start:
+                found.append((f"zones.{zone.name}.end", f"end ({zone.end} m) must lie beyond start ({zone.start} m)"))
+            if names.index(zone.name) != i:
+                found.append((f"zones[{i}].name", f"zone name {zone.name!r} is used twice"))
         if "hht_alpha" in self.model_fields_set and self.integrator != "hht":
             found.append(("hht_alpha", f"is given but integrator is {self.integrator!r}, not \"hht\""))
         return found
@@ -673,6 +689,10 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
             if start + panto.offset > x1 or end + panto.offset < x0:
                 problems.append((f"{where[panto.name]}.offset", f"pantograph {panto.name!r} never enters the "
                                                                  f"analysis window [{x0}, {x1}] m"))
+    for zone in run.zones:
+        if zone.start < x_first or zone.end > x_last:
+            problems.append((f"run.zones.{zone.name}", f"zone [{zone.start}, {zone.end}] m reaches beyond the line "
+                                                       f"[{x_first}, {x_last}] m"))
     seen = set()
     for i, x in enumerate(run.probes):
         if not x_first <= x <= x_last:

@@ -101,14 +101,21 @@ def _with_progress(job, quiet: bool):
         return job(progress)
 
 
+def _stat_cells(stats: dict) -> str:
+    """One pantograph's statistics as the table's columns (— where there are none yet)."""
+    cells = [(stats[key], width) for key, width in (("mean", 9), ("std", 9), ("stat_max", 10), ("stat_min", 10),
+                                                    ("max", 9), ("min", 9), ("contact_loss_pct", 8))]
+    return "".join("—".rjust(w) if v is None else f"{v:>{w}.2f}" for v, w in cells)
+
+
 def format_summary(summary: dict) -> str:
     """The statistics as a plain-text table."""
     head = f"{'pantograph':<12}{'mean':>9}{'std':>9}{'stat max':>10}{'stat min':>10}{'max':>9}{'min':>9}{'loss %':>8}"
     lines = [summary.get("title", ""), head, "-" * len(head)]
-    for p in summary["pantographs"]:
-        cells = [(p[key], width) for key, width in (("mean", 9), ("std", 9), ("stat_max", 10), ("stat_min", 10),
-                                                    ("max", 9), ("min", 9), ("contact_loss_pct", 8))]
-        lines.append(f"{p['name']:<12}" + "".join("—".rjust(w) if v is None else f"{v:>{w}.2f}" for v, w in cells))
+    lines += [f"{p['name']:<12}" + _stat_cells(p) for p in summary["pantographs"]]
+    for zone in summary.get("zones", []):
+        lines.append(f"zone {zone['name']} [{zone['start']:g}, {zone['end']:g}] m")
+        lines += [f"  {p['name']:<10}" + _stat_cells(p) for p in zone["pantographs"]]
     run = summary["run"]
     uplift = summary["support_uplift_max"]
     lines.append("forces in N (filtered at the case's filter_hz); max support uplift "

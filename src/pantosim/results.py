@@ -157,13 +157,19 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
 
     x0, x1 = case.window
     in_window = (position >= x0) & (position <= x1)
-    pantographs = []
-    for row, (name, panto) in enumerate(zip(names, case.pantographs)):
-        if in_window[row].any():
-            stats = force_statistics(force[row, in_window[row]], filtered[row, in_window[row]])
-        else:  # a partial result (Simulator.result before the window): no statistics yet
-            stats = dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
-        pantographs.append({"name": name, "model": panto.model, **stats})
+    def statistics(row: int, inside: np.ndarray) -> dict:
+        if inside.any():
+            return force_statistics(force[row, inside], filtered[row, inside])
+        # a partial result (Simulator.result before the window), or a zone not reached: none yet
+        return dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
+
+    pantographs = [{"name": name, "model": panto.model, **statistics(row, in_window[row])}
+                   for row, (name, panto) in enumerate(zip(names, case.pantographs))]
+    zones = [{"name": zone.name, "start": zone.start, "end": zone.end,
+              "pantographs": [{"name": name, **statistics(row, (position[row] >= zone.start)
+                                                          & (position[row] <= zone.end))}
+                              for row, name in enumerate(names)]}
+             for zone in case.run.zones]
     supports = system.catenary.support_x
     support_window = (supports >= x0) & (supports <= x1)
 
@@ -188,6 +194,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         "output": case.output.model_dump(mode="json", exclude_none=True),
         "pantographs": pantographs,
         "support_uplift_max": float(uplift.max()) if len(uplift) and np.isfinite(uplift).any() else None,
+        "zones": zones,
         "run": run,
         "units": {"force": "N", "length": "m", "time": "s", "speed": "km/h"},
     }
