@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from pantosim import span
@@ -69,3 +70,20 @@ def test_criteria_are_configurable():
 def test_recommendation_needs_speed_and_span_axes():
     with pytest.raises(ValueError, match="catenary.span"):
         span.recommend([{"run.speed_kmh": 80, "mean": 1.0, "std": 0.1}], Criteria())
+
+
+def test_recommendation_on_the_95th_percentile_of_replicates():
+    """20 replicates of one span, one of them bad: every-replicate judgement fails it, the 95th
+    percentile (interpolated between the two largest σ/Fm) judges it on the rest."""
+    good = [row(100, 8, 100, 20 + 0.1 * r, replicate=r) for r in range(19)]
+    bad = row(100, 8, 100, 40, replicate=19)  # σ/Fm = 0.4 > 0.3
+    assert span.recommend([*good, bad], Criteria())[100.0]["longest_span"] is None
+    design = span.design_rows([*good, bad])
+    assert len(design) == 1 and design[0]["replicates"] == 20
+    ratios = sorted([0.2 + 0.001 * r for r in range(19)] + [0.4])
+    assert design[0]["std"] / design[0]["mean"] == pytest.approx(np.quantile(ratios, 0.95))
+    assert np.quantile(ratios, 0.95) == pytest.approx(0.218 + 0.05 * (0.4 - 0.218))  # 0.227 < 0.3
+    assert span.recommend([*good, bad], Criteria(), quantile=0.95)[100.0]["longest_span"] == 8
+    # and a study where most replicates are bad fails on the percentile too
+    many_bad = [row(100, 8, 100, 40, replicate=r) for r in range(10)] + good[:10]
+    assert span.recommend(many_bad, Criteria(), quantile=0.95)[100.0]["longest_span"] is None

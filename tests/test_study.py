@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray as xr
 
@@ -99,6 +100,23 @@ def test_zip_mode_and_replicates(tmp_path):
         assert list(ds["catenary.span"].values) == [6.0, 8.0]
         assert ds["std"].sel(point=0, replicate=0, pantograph="leading") != ds["std"].sel(
             point=0, replicate=1, pantograph="leading")
+        # the distribution over replicates: percentiles next to the replicates
+        assert list(ds.percentile.values) == [5, 50, 95]
+        for q in (5, 50, 95):
+            for point in (0, 1):
+                expected = np.percentile(ds["stat_max"].sel(point=point, pantograph="trailing").values, q)
+                assert float(ds["stat_max_percentile"].sel(point=point, percentile=q, pantograph="trailing")) == \
+                    pytest.approx(expected, rel=1e-12)
+    with open(paths["csv"], newline="") as table:
+        rows = list(csv.DictReader(table))
+    p95 = [r for r in rows if r["replicate"] == "p95" and r["pantograph"] == "leading" and r["point"] == "1"]
+    replicates = [float(r["std"]) for r in rows if r["replicate"] in ("0", "1") and r["pantograph"] == "leading"
+                  and r["point"] == "1"]
+    assert len(p95) == 1 and float(p95[0]["std"]) == pytest.approx(np.percentile(replicates, 95), rel=1e-9)
+    assert p95[0]["run.speed_kmh"] == "90" and p95[0]["case_id"] == ""
+    from pantosim.report import finish_study
+
+    assert any("95th percentile" in note for note in finish_study(outcome)["notes"])
 
 
 def _base_dict():

@@ -129,7 +129,7 @@ def drawn_cases(cases: list, summaries: dict) -> list:
 def finish_study(outcome, *, with_paper: bool = False) -> dict:
     """Write tables, figures and report.html of a finished (or partly finished) study."""
     from . import plots
-    from .span import recommend
+    from .span import DESIGN_QUANTILE, recommend
     from .study import table_rows, write_tables
     from .study_store import write_study_histories
 
@@ -157,10 +157,15 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
     if len(drawn) < len(outcome.summaries):
         notes.append(f"The figures draw {len(drawn)} of the {len(outcome.summaries)} finished cases: those with "
                      f"histories, at most {MAX_DRAWN} (the worst and the typical by σ/Fm).")
+    quantile = DESIGN_QUANTILE if study.spec.replicates > 1 else None
     try:
-        recommendation = recommend(rows, study.spec.criteria)
+        recommendation = recommend(rows, study.spec.criteria, quantile=quantile)
     except ValueError as err:
-        recommendation, notes = {}, [str(err)]
+        recommendation, notes = {}, [*notes, str(err)]
+    if quantile is not None:
+        notes.append(f"With {study.spec.replicates} replicates, spans are judged on the {100 * quantile:g}th "
+                     f"percentile of each statistic over the replicates (σ/Fm, Fm + 3σ and contact loss; the "
+                     f"{100 * (1 - quantile):g}th of Fm − 3σ), not on every replicate.")
     table = recommendation_rows(recommendation, with_paper=with_paper)
     criteria = study.spec.criteria
     notes.append(f"Criteria: σ ≤ {criteria.max_std_ratio:g}·Fm, Fm − 3σ > {criteria.min_stat_min:g} N, "

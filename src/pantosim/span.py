@@ -62,9 +62,40 @@ def analytical_criteria(case, speed_kmh: float) -> dict:
     }
 
 
-def recommend(rows: list[dict], criteria) -> dict[float, dict]:
-    """For each speed of a study, the spans whose every pantograph and replicate meets the
-    criteria, and the longest of them (None if no span does). ``rows`` as in study.csv."""
+DESIGN_QUANTILE = 0.95
+_NOT_CONFIGURATION = {"replicate", "case_id", "point", "support_uplift_max", "mean", "std", "stat_max", "stat_min",
+                      "max", "min", "contact_loss_pct"}
+
+
+def design_rows(rows: list[dict], quantile: float = DESIGN_QUANTILE) -> list[dict]:
+    """The statistics the criteria are judged on across a study's replicates, per configuration
+    (a row's sweep axes and pantograph): the ``quantile`` of σ/Fm, of Fm + 3σ and of the
+    contact loss, and the (1 − quantile) of Fm − 3σ, each taken on its own, with Fm the median
+    (so that ``Criteria.check`` applies unchanged)."""
+    import numpy as np
+
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for row in rows:
+        groups[tuple(sorted((k, v) for k, v in row.items() if k not in _NOT_CONFIGURATION))].append(row)
+    design = []
+    for key, members in groups.items():
+        def at(name, q, members=members):
+            return float(np.quantile([m[name] for m in members], q))
+
+        mean = at("mean", 0.5)
+        ratio = float(np.quantile([m["std"] / m["mean"] for m in members], quantile))
+        design.append({**dict(key), "replicates": len(members), "mean": mean, "std": ratio * mean,
+                       "stat_max": at("stat_max", quantile), "stat_min": at("stat_min", 1.0 - quantile),
+                       "contact_loss_pct": at("contact_loss_pct", quantile)})
+    return design
+
+
+def recommend(rows: list[dict], criteria, *, quantile: float | None = None) -> dict[float, dict]:
+    """For each speed of a study, the spans whose every pantograph meets the criteria, and the
+    longest of them (None if no span does). ``rows`` as in study.csv. Without ``quantile``
+    every replicate must meet them; with it, the statistics of ``design_rows`` must."""
+    if quantile is not None:
+        rows = design_rows(rows, quantile)
     verdicts: dict[float, dict[float, dict]] = defaultdict(dict)
     for row in rows:
         if SPEED_KEY not in row or SPAN_KEY not in row:

@@ -55,6 +55,7 @@ from .sanity import sanity
 STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
 WORKER_RETRIES = 1  # reruns of a case whose worker process died while running it
 BATCH_MAX = 32  # cases per task at most
+PERCENTILES = (5, 50, 95)  # of each statistic over a study's replicates, in study.csv and study.nc
 BYSTANDER_RETRIES = 5  # reruns of a case whose worker was ended because another worker died
 
 
@@ -533,20 +534,38 @@ def write_tables(outcome: StudyOutcome) -> dict[str, Path]:
     rows = table_rows(outcome)
     frame = pd.DataFrame(rows)
     paths = {"csv": outcome.out_dir / "study.csv", "netcdf": outcome.out_dir / "study.nc"}
-    write_atomic(paths["csv"], lambda tmp: frame.to_csv(tmp, index=False))
-    if not rows:
-        return {"csv": paths["csv"]}
     axes = outcome.study.axes
     grid = outcome.study.spec.mode == "grid"
+    columns = [*STAT_KEYS, "support_uplift_max"]
+    spread = None
+    if rows and outcome.study.spec.replicates > 1:  # the distribution over replicates, per point and pantograph
+        spread = (frame.groupby(["point", "pantograph"], sort=False)[columns]
+                  .quantile([q / 100 for q in PERCENTILES]).rename_axis(["point", "pantograph", "percentile"])
+                  .reset_index())
+        spread["percentile"] = (100 * spread["percentile"]).round().astype(int)
+        firsts = frame.drop_duplicates("point").set_index("point")[axes]
+        spread = spread.join(firsts, on="point")
+    table = frame if spread is None else pd.concat(
+        [frame, spread.assign(replicate="p" + spread["percentile"].astype(str), case_id="").drop(columns="percentile")],
+        ignore_index=True)
+    write_atomic(paths["csv"], lambda tmp: table[list(frame.columns)].to_csv(tmp, index=False))
+    if not rows:
+        return {"csv": paths["csv"]}
     index = (axes if grid else ["point"]) + ["replicate", "pantograph"]
-    values = frame.set_index(index)[[*STAT_KEYS, "support_uplift_max"]]
+    values = frame.set_index(index)[columns]
     dataset = values.to_xarray()
+    if spread is not None:
+        by = (axes if grid else ["point"]) + ["percentile", "pantograph"]
+        percentiles = spread.set_index(by)[columns].to_xarray()
+        dataset = dataset.merge(percentiles.rename({name: f"{name}_percentile" for name in columns}))
     if not grid:  # zip: the axes are coordinates along the sweep point
         points = frame.drop_duplicates("point").sort_values("point")
         dataset = dataset.assign_coords({axis: ("point", points[axis].to_numpy()) for axis in axes})
-    for name in STAT_KEYS:
-        dataset[name].attrs["units"] = "%" if name == "contact_loss_pct" else "N"
-    dataset["support_uplift_max"].attrs["units"] = "m"
+    for name in [*STAT_KEYS, "support_uplift_max"]:
+        unit = "m" if name == "support_uplift_max" else "%" if name == "contact_loss_pct" else "N"
+        for variable in (name, f"{name}_percentile"):
+            if variable in dataset:
+                dataset[variable].attrs["units"] = unit
     dataset.attrs.update(title=outcome.study.spec.title, source="pantosim study",
                          description="contact-force statistics over the sweep axes (filtered, per EN 50317)")
     write_atomic(paths["netcdf"], lambda tmp: dataset.to_netcdf(tmp))
