@@ -255,3 +255,12 @@ def test_ctrl_c_keeps_finished_cases(tmp_path):
     assert csv_ids == kept  # study.csv agrees with the disk
     rerun = run_study(load_study(study_path), out, workers=2)
     assert rerun.skipped == len(kept) and len(rerun.summaries) == 8
+
+
+def test_replicate_seeds_reproduce_exactly(tmp_path):
+    raw = {"base": _base_dict(), "replicates": 3, "sweep": {"run.speed_kmh": [90]}}
+    raw["base"]["catenary"]["support_height_std"] = 1e-3
+    first = run_study(study_from_dict(raw), tmp_path / "a", workers=2)
+    again = run_study(study_from_dict(raw), tmp_path / "b", workers=1)
+    assert statistics(first) == statistics(again)  # bit for bit, across worker counts
+    assert len({tuple(v) for v in statistics(first).values()}) == 3  # and the seeds do differ
