@@ -57,3 +57,34 @@ def test_random_support_heights_are_seeded():
     assert np.array_equal(first, again)
     assert not np.allclose(first, other)
     assert np.std(first) == pytest.approx(2e-3, rel=0.35)  # 41 samples of N(0, 2 mm)
+
+
+@pytest.mark.parametrize(("factor", "length"), [(1.0, 0.6), (0.25, 0.6), (0.05, 1.2), (3.0, 2.0)])
+def test_a_joint_s_softer_stretch_deflects_as_virtual_work_says(factor, length):
+    """Midspan deflection of a pinned span under a midspan load P with a stretch of EI·f
+    centred on the span: δ = ∫ M m / EI dx = P/(2EI)·[a³/3 + (L³/8 − a³)/(3f)], a = (L − ℓ)/2
+    (the stretch resolved to whole 0.1 m elements, so ℓ is a multiple of 0.2 m here)."""
+    from pantosim.linalg import BandedCholesky
+
+    span, load = 8.0, 1000.0
+    params = RigidCatenary.model_validate(single_span(
+        joints=[{"offset": span / 2, "length": length, "stiffness_factor": factor}]))
+    model = build_catenary(params)
+    dofs, weights = model.locate(np.array([span / 2]))
+    force = np.zeros(model.n_dofs)
+    np.add.at(force, dofs[0], load * weights[0])
+    deflection = float(weights[0] @ BandedCholesky(model.stiffness).solve(force)[dofs[0]])
+    ei = BAR["bending_stiffness"]
+    a = (span - length) / 2
+    expected = load / (2 * ei) * (a**3 / 3 + (span**3 / 8 - a**3) / (3 * factor))
+    assert deflection == pytest.approx(expected, rel=1e-9)
+
+
+def test_joints_add_their_mass_every_bar_length():
+    bare = build_catenary(RigidCatenary.model_validate(single_span(n_spans=3, ends="free")))
+    jointed = build_catenary(RigidCatenary.model_validate(single_span(
+        n_spans=3, ends="free", joints=[{"offset": 2.0, "every": 10.0, "mass": 12.5}])))
+    translation = np.zeros(bare.n_dofs)
+    translation[0::2] = 1.0  # unit w at every node, no rotation: a rigid lift
+    added = translation @ (jointed.mass @ translation) - translation @ (bare.mass @ translation)
+    assert added == pytest.approx(3 * 12.5, rel=1e-12)  # joints at 2, 12 and 22 m of the 24 m line

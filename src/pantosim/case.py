@@ -88,6 +88,19 @@ class PointMasses(_Strict):
     offset: NonNegativeFloat = 0.0  # m
 
 
+class Joint(_Strict):
+    """Expansion or busbar joints in the bar, at x = offset + j·every (j = 0, 1, ...) inside the
+    line, or once at ``offset``: a lumped mass, and a stretch of ``length`` centred on the joint
+    whose bending stiffness is ``stiffness_factor`` times the bar's (resolved to whole elements:
+    those whose middle lies in it)."""
+
+    offset: NonNegativeFloat = 0.0  # m
+    every: PositiveFloat | None = None  # m; None: a single joint at ``offset``
+    mass: NonNegativeFloat = 0.0  # kg
+    length: PositiveFloat = 0.5  # m
+    stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
+
+
 class Wear(_Strict):
     """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface."""
 
@@ -109,6 +122,7 @@ class RigidCatenary(_Strict):
     rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
     suspension: Suspension
     point_masses: list[PointMasses] = []
+    joints: list[Joint] = []
     wear: Wear | None = None
     support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
     support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
@@ -138,7 +152,7 @@ class RigidCatenary(_Strict):
         wavenumber (ω²ρA/EI)^¼, plus one per suspension."""
         per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
         masses = sum(1 if pm.every is None else capped(max(self.length - pm.offset, 0.0) / pm.every) + 1
-                     for pm in self.point_masses)
+                     for pm in [*self.point_masses, *self.joints])
         wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
         dofs = 2 * (per_span * self.n_spans + 1)
         modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
@@ -154,6 +168,10 @@ class RigidCatenary(_Strict):
         if self.support_height_deviations is not None and len(self.support_height_deviations) != n_supports:
             found.append(("support_height_deviations", f"needs one value per support ({n_supports}), got "
                                                        f"{len(self.support_height_deviations)}"))
+        for i, joint in enumerate(self.joints):
+            if joint.offset > self.length:
+                found.append((f"joints[{i}].offset", f"offset {joint.offset} m lies beyond the line's end "
+                                                     f"({self.length} m)"))
         for i, pm in enumerate(self.point_masses):
             if pm.offset > self.length:
                 found.append((f"point_masses[{i}].offset", f"offset {pm.offset} m lies beyond the line's end "

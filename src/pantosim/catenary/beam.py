@@ -9,11 +9,12 @@ from __future__ import annotations
 import numpy as np
 
 
-def stiffness(bending_stiffness: float, h) -> np.ndarray:
-    """Element bending stiffness matrices (..., 4, 4) for element lengths ``h`` (m)."""
+def stiffness(bending_stiffness, h) -> np.ndarray:
+    """Element bending stiffness matrices (..., 4, 4) for element lengths ``h`` (m) and bending
+    stiffness EI (N·m², one value or one per element)."""
     h = np.asarray(h, dtype=float)[..., None, None]
     one = np.ones_like(h)
-    return bending_stiffness / h**3 * np.block([
+    return np.asarray(bending_stiffness, dtype=float)[..., None, None] / h**3 * np.block([
         [12 * one, 6 * h, -12 * one, 6 * h],
         [6 * h, 4 * h * h, -6 * h, 2 * h * h],
         [-12 * one, -6 * h, 12 * one, -6 * h],

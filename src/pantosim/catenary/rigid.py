@@ -148,7 +148,7 @@ def _structure(params) -> _Structure:
     rows = np.repeat(dofs, 4, axis=1).ravel()
     cols = np.tile(dofs, (1, 4)).ravel()
     lengths = np.diff(nodes)
-    k_el = beam.stiffness(params.bending_stiffness, lengths).ravel()
+    k_el = beam.stiffness(_element_bending_stiffness(params, nodes), lengths).ravel()
     m_el = beam.consistent_mass(params.mass_per_length, lengths).ravel()
     stiffness = sp.coo_matrix((k_el, (rows, cols)), shape=(n_full, n_full)).tocsr()
     mass = sp.coo_matrix((m_el, (rows, cols)), shape=(n_full, n_full)).tocsr()
@@ -191,13 +191,39 @@ def _diagonal(n: int, index: np.ndarray, value: float) -> sp.csr_matrix:
 
 
 def _point_masses(params) -> tuple[np.ndarray, np.ndarray]:
-    """Positions (m) and masses (kg) of every lumped mass on the bar."""
+    """Positions (m) and masses (kg) of every lumped mass on the bar, joints' included."""
     positions, masses = [np.zeros(0)], [np.zeros(0)]
     for pm in params.point_masses:
         x = np.array([pm.offset]) if pm.every is None else np.arange(pm.offset, params.length * (1 + 1e-12), pm.every)
         positions.append(x)
         masses.append(np.full(len(x), pm.mass))
+    for joint in params.joints:
+        if joint.mass > 0:
+            positions.append(_joint_positions(joint, params.length))
+            masses.append(np.full(len(positions[-1]), joint.mass))
     return np.concatenate(positions), np.concatenate(masses)
+
+
+def _joint_positions(joint, length: float) -> np.ndarray:
+    if joint.every is None:
+        return np.array([joint.offset])
+    return np.arange(joint.offset, length * (1 + 1e-12), joint.every)
+
+
+def _element_bending_stiffness(params, nodes: np.ndarray) -> np.ndarray:
+    """EI of every element (N·m²): the bar's, times each joint's factor on the elements whose
+    middle lies in the joint's stretch."""
+    middle = 0.5 * (nodes[1:] + nodes[:-1])
+    bending = np.full(len(middle), params.bending_stiffness)
+    for joint in params.joints:
+        if joint.every is None:
+            nearest = np.full(len(middle), joint.offset)
+        else:  # the nearest joint of the series, for every element at once
+            count = len(_joint_positions(joint, params.length))
+            index = np.clip(np.round((middle - joint.offset) / joint.every), 0, count - 1)
+            nearest = joint.offset + index * joint.every
+        bending[np.abs(middle - nearest) < 0.5 * joint.length] *= joint.stiffness_factor
+    return bending
 
 
 def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
