@@ -264,3 +264,19 @@ def test_replicate_seeds_reproduce_exactly(tmp_path):
     again = run_study(study_from_dict(raw), tmp_path / "b", workers=1)
     assert statistics(first) == statistics(again)  # bit for bit, across worker counts
     assert len({tuple(v) for v in statistics(first).values()}) == 3  # and the seeds do differ
+
+
+def test_the_report_shows_each_zone_s_worst_case_over_the_sweep(tmp_path):
+    from pantosim.report import finish_study, zone_worst
+
+    raw = {"base": _base_dict(), "sweep": {"run.speed_kmh": [60, 120]}}
+    raw["base"]["run"]["zones"] = [{"name": "middle", "start": 10.0, "end": 15.0}]
+    outcome = run_study(study_from_dict(raw), tmp_path / "out", workers=2)
+    worst = {row["pantograph"]: row for row in zone_worst(outcome.summaries)}
+    assert set(worst) == {"leading", "trailing"}
+    for name, row in worst.items():
+        per_case = [p for s in outcome.summaries.values() for p in s["zones"][0]["pantographs"] if p["name"] == name]
+        assert row["cases"] == 2
+        assert row["max"] == max(p["max"] for p in per_case) and row["stat_min"] == min(p["stat_min"] for p in per_case)
+    report = finish_study(outcome)["paths"]["report"].read_text()
+    assert "<h2>Zones</h2>" in report and "middle" in report

@@ -6,6 +6,8 @@ import base64
 import html
 from pathlib import Path
 
+import numpy as np
+
 from ._atomic import write_text_atomic
 from .study import STAT_KEYS
 
@@ -32,8 +34,42 @@ def _table(rows: list[dict], columns: list[str]) -> str:
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
 
 
+MAX_TABLE_ROWS = 200  # rows of the statistics table in the report; study.csv holds them all
+
+
+def zone_worst(summaries: dict) -> list[dict]:
+    """Per zone and pantograph, the worst of each statistic over the finished cases: the
+    largest σ, Fm + 3σ, maximum and contact loss, the smallest Fm − 3σ and minimum."""
+    worst: dict[tuple, dict] = {}
+    for summary in summaries.values():
+        for zone in summary.get("zones", []):
+            for panto in zone["pantographs"]:
+                if panto["mean"] is None:
+                    continue
+                entry = worst.setdefault((zone["name"], panto["name"]), {
+                    "zone": zone["name"], "from_m": zone["start"], "to_m": zone["end"], "pantograph": panto["name"],
+                    "cases": 0, "std": -np.inf, "stat_max": -np.inf, "max": -np.inf, "contact_loss_pct": -np.inf,
+                    "stat_min": np.inf, "min": np.inf})
+                entry["cases"] += 1
+                for key in ("std", "stat_max", "max", "contact_loss_pct"):
+                    entry[key] = max(entry[key], panto[key])
+                for key in ("stat_min", "min"):
+                    entry[key] = min(entry[key], panto[key])
+    return list(worst.values())
+
+
+def _bounded(rows: list[dict]) -> tuple[list[dict], str]:
+    """At most MAX_TABLE_ROWS rows (the largest σ/Fm first when cut), and a note if cut."""
+    if len(rows) <= MAX_TABLE_ROWS:
+        return rows, ""
+    ranked = sorted(rows, key=lambda r: -(r["std"] / r["mean"]) if r.get("mean") else 0.0)
+    return ranked[:MAX_TABLE_ROWS], (f"<p>The {MAX_TABLE_ROWS} rows of largest σ/Fm of {len(rows)}; study.csv "
+                                     "holds them all.</p>")
+
+
 def write_report(path: Path, *, title: str, rows: list[dict], axes: list[str], figures: dict[str, Path],
-                 recommendation_html: str, notes: list[str], failures: dict[str, str]) -> Path:
+                 recommendation_html: str, notes: list[str], failures: dict[str, str],
+                 zones: list[dict] | None = None) -> Path:
     """Write report.html with the figures (PNG, base64), the statistics table and the verdict."""
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
              f"<style>{STYLE}</style></head><body><h1>{html.escape(title)}</h1>"]
@@ -42,7 +78,13 @@ def write_report(path: Path, *, title: str, rows: list[dict], axes: list[str], f
     parts.append("<h2>Span recommendation</h2>" + recommendation_html)
     parts.append("<h2>Statistics</h2><p>Contact force filtered at 20 Hz over the analysis window; "
                  "forces in N, contact loss in %.</p>")
-    parts.append(_table(rows, [*axes, "replicate", "pantograph", *STAT_KEYS]))
+    shown, cut = _bounded(rows)
+    parts.append(cut + _table(shown, [*axes, "replicate", "pantograph", *STAT_KEYS]))
+    if zones:
+        parts.append("<h2>Zones</h2><p>The worst of each statistic over the finished cases, per zone and "
+                     "pantograph (N, %).</p>")
+        parts.append(_table(zones, ["zone", "from_m", "to_m", "pantograph", "cases", "std", "stat_max", "stat_min",
+                                    "max", "min", "contact_loss_pct"]))
     if failures:
         parts.append("<h2 class='fail'>Failed cases</h2><ul>" + "".join(
             f"<li><code>{html.escape(cid)}</code>: {html.escape(err)}</li>" for cid, err in failures.items()) + "</ul>")
@@ -174,6 +216,6 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
     html_table = _table(table, list(table[0])) if table else "<p>No recommendation.</p>"
     paths["report"] = write_report(out / "report.html", title=study.spec.title or "pantosim study", rows=rows,
                                    axes=study.axes, figures=figures, recommendation_html=html_table,
-                                   notes=notes, failures=outcome.failures)
+                                   notes=notes, failures=outcome.failures, zones=zone_worst(outcome.summaries))
     paths.update({name: p for name, p in figures.items()})
     return {"paths": paths, "recommendation": recommendation, "table": format_rows(table), "notes": notes}
