@@ -8,6 +8,7 @@ import tomllib
 import tracemalloc
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_cli import VALID
@@ -55,6 +56,7 @@ def _with(key: str, value):
     return data, {key: value}
 
 
+@pytest.mark.slow  # thousands of examples: in the default suite, not the quick one
 @settings(max_examples=3000, **SETTINGS)
 @given(key=st.sampled_from(NUMERIC_KEYS), value=values)
 def test_any_value_of_any_key_is_a_case_or_a_case_error(key, value):
@@ -69,6 +71,7 @@ def test_any_value_of_any_key_is_a_case_or_a_case_error(key, value):
     assert footprint(case).bytes > 0
 
 
+@pytest.mark.slow  # thousands of examples: in the default suite, not the quick one
 @settings(max_examples=1500, **SETTINGS)
 @given(data=st.data())
 def test_mutated_toml_text_is_a_case_or_a_case_error(tmp_path_factory, data):
@@ -103,6 +106,7 @@ SWEEP_KEYS = ["run.speed_kmh", "catenary.span", "catenary.seed", "run.dt", "nope
               "run.solver", "catenary"]
 
 
+@pytest.mark.slow  # thousands of examples: in the default suite, not the quick one
 @settings(max_examples=1000, **SETTINGS)
 @given(sweep=st.dictionaries(st.sampled_from(SWEEP_KEYS), st.lists(values | st.sampled_from([80.0, 120.0]),
                                                                     max_size=3), max_size=3),
@@ -120,6 +124,7 @@ def test_any_study_is_a_study_or_a_case_error(sweep, mode, replicates):
 SHORT = VALID.replace("speed_kmh = 100.0", "speed_kmh = 150.0")
 
 
+@pytest.mark.slow  # thousands of examples: in the default suite, not the quick one
 @settings(max_examples=60, **SETTINGS)
 @given(key=st.sampled_from([k for k in NUMERIC_KEYS if not k.startswith(("catenary.point", "run.speed_profile"))]),
        value=st.sampled_from([0.0, 1e-3, 0.5, 2.0, 10.0, 1e3, 1e6, -5.0, 30.0]))
