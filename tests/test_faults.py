@@ -214,7 +214,8 @@ def test_damaged_finished_cases_are_recomputed_on_resume(tmp_path):
     assert again.skipped == 1 and not again.failures and len(again.summaries) == 5
     for folder in folders:
         open_result(folder)  # every file intact again
-    assert again.summaries == first.summaries | {k: again.summaries[k] for k in again.summaries}
+    for cid, summary in first.summaries.items():  # recomputed to the same statistics, bit for bit
+        assert again.summaries[cid]["pantographs"] == summary["pantographs"]
 
 
 def test_a_second_study_on_the_same_folder_is_refused(tmp_path):

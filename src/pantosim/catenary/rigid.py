@@ -273,7 +273,7 @@ class _Statics:
     held: np.ndarray  # bool (n_full,)
     load_free: np.ndarray  # gravity on the free DOFs, N
     coupling: sp.csr_matrix  # K_fh
-    factor: object  # splu of K_ff, or None without free DOFs
+    factor: object  # scipy splu factor of K_ff
 
     @classmethod
     def of(cls, params, stiffness, nodes, support_w, lumped_x, lumped_m) -> _Statics:
