@@ -277,3 +277,43 @@ def test_bad_zones_are_refused(zones, reason):
 
     with pytest.raises(CaseError, match=reason):
         make_case(line(), two_pantographs(), {"speed_kmh": 120.0, "dt": 2e-4, "skip_spans": 1, "zones": zones})
+
+
+def test_end_ramps_are_smooth_and_the_pantograph_follows_them():
+    """The ramp's surface has no kink and no jump in curvature where it leaves the level bar,
+    reaches its rise at the tip; at low speed the head rides up it with a force that stays
+    continuous and near the uplift."""
+    from pantosim.irregularity import end_ramp
+
+    distance = np.linspace(0.0, 4.0, 40001)
+    rise = end_ramp(distance, 2.0, 0.03)
+    assert rise[0] == pytest.approx(0.03) and rise[-1] == 0.0 and end_ramp(1.0, 2.0, 0.03) == pytest.approx(0.015)
+    h = distance[1] - distance[0]
+    slope, curvature = np.gradient(rise, h), np.gradient(np.gradient(rise, h), h)
+    at = np.searchsorted(distance, 2.0)  # where the ramp meets the level bar
+    assert abs(slope[at - 5]) < 1e-6 and abs(curvature[at - 5]) < 1e-3  # both → 0 there: C² joint
+    assert np.abs(np.diff(slope)).max() < 1e-4  # no kink anywhere
+
+    case = make_case(line(end_ramps=[None, {"length": 4.0, "rise": 0.02}]),
+                     [{"name": "leading", "preset": "DSA380", "uplift": UPLIFT}],
+                     {"speed_kmh": 10.0, "dt": 1e-3, "skip_spans": 1})
+    ds = simulate(case).dataset
+    x = ds.position.sel(pantograph="leading").values
+    wire = ds.wire_height.sel(pantograph="leading").values
+    flat = simulate(make_case(line(), [{"name": "leading", "preset": "DSA380", "uplift": UPLIFT}],
+                              {"speed_kmh": 10.0, "dt": 1e-3, "skip_spans": 1})).dataset
+    lift = wire - flat.wire_height.sel(pantograph="leading").values
+    expected = end_ramp(48.0 - x, 4.0, 0.02)
+    assert np.abs(lift - expected).max() < 1e-4  # the contact point rides up the ramp (within 0.1 mm)
+    force = ds.contact_force_filtered.sel(pantograph="leading").values
+    on_ramp = x > 44.5
+    assert on_ramp.any()
+    assert np.abs(force[on_ramp] / UPLIFT["static"] - 1).max() < 0.05  # quasi-static: the uplift carries on
+
+
+def test_ramps_longer_than_the_line_are_refused():
+    from pantosim import CaseError
+
+    with pytest.raises(CaseError, match="longer together than the line"):
+        make_case(line(n_spans=2, end_ramps={"length": 9.0, "rise": 0.02}), two_pantographs()[:1],
+                  {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 0})

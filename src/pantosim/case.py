@@ -101,6 +101,15 @@ class Joint(_Strict):
     stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
 
 
+class EndRamp(_Strict):
+    """The end approach of a bar: its last ``length`` metres bend up, away from the pantograph,
+    by ``rise`` at the tip. No published figures exist; the defaults are this project's
+    assumption (see README)."""
+
+    length: PositiveFloat = 2.0  # m
+    rise: NonNegativeFloat = 0.03  # m
+
+
 class Wear(_Strict):
     """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface."""
 
@@ -124,6 +133,7 @@ class RigidCatenary(_Strict):
     point_masses: list[PointMasses] = []
     joints: list[Joint] = []
     wear: Wear | None = None
+    end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None  # both ends, or (start, end)
     support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
     support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
     seed: Annotated[Count, Field(lt=2**63)] = 0  # seeds the random support heights (a study's replicates vary it)
@@ -136,6 +146,11 @@ class RigidCatenary(_Strict):
     @property
     def end_conditions(self) -> tuple[EndCondition, EndCondition]:
         return (self.ends, self.ends) if isinstance(self.ends, str) else tuple(self.ends)
+
+    @property
+    def ramps(self) -> tuple[EndRamp | None, EndRamp | None]:
+        """The end ramps at the start and at the end of the bar (None: level to the tip)."""
+        return (self.end_ramps, self.end_ramps) if not isinstance(self.end_ramps, tuple) else self.end_ramps
 
     @property
     def extent(self) -> tuple[float, float]:
@@ -168,6 +183,10 @@ class RigidCatenary(_Strict):
         if self.support_height_deviations is not None and len(self.support_height_deviations) != n_supports:
             found.append(("support_height_deviations", f"needs one value per support ({n_supports}), got "
                                                        f"{len(self.support_height_deviations)}"))
+        start, end = self.ramps
+        if start is not None and end is not None and start.length + end.length > self.length:
+            found.append(("end_ramps", f"the ramps ({start.length} m and {end.length} m) are longer together than "
+                                       f"the line ({self.length} m)"))
         for i, joint in enumerate(self.joints):
             if joint.offset > self.length:
                 found.append((f"joints[{i}].offset", f"offset {joint.offset} m lies beyond the line's end "

@@ -11,3 +11,12 @@ def wear_profile(x: np.ndarray, amplitude: float, wavelength: float) -> np.ndarr
     Wear removes material from the underside of the wire, so the contact surface rises by W.
     """
     return 0.5 * amplitude * (1.0 - np.cos(2.0 * np.pi * np.asarray(x) / wavelength))
+
+
+def end_ramp(distance: np.ndarray, length: float, rise: float) -> np.ndarray:
+    """Rise of the contact surface (m) at ``distance`` (m) from a bar's tip, where the bar's last
+    ``length`` metres bend up by ``rise``: 0 on the level bar, ``rise`` at the tip, along the
+    quintic s³(10 − 15s + 6s²) in s = 1 − distance/length, so that height, slope and curvature
+    are continuous where the ramp leaves the level bar (no kink, no jump in curvature)."""
+    s = np.clip(1.0 - np.asarray(distance, dtype=float) / length, 0.0, 1.0)
+    return rise * s**3 * (10.0 - 15.0 * s + 6.0 * s**2)

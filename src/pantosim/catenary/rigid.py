@@ -18,7 +18,7 @@ import scipy.sparse as sp
 from scipy.constants import g as STANDARD_GRAVITY
 from scipy.sparse.linalg import splu
 
-from ..irregularity import wear_profile
+from ..irregularity import end_ramp, wear_profile
 from . import beam
 from ._mesh import hermite_locate, hermite_points
 from .interface import FixedRows, OutsideStructure
@@ -73,9 +73,15 @@ class RigidCatenaryModel:
         return self._points(x)[2]
 
     def irregularity(self, x: np.ndarray) -> np.ndarray:
-        """Wear of the contact surface (raising it), m."""
+        """Wear of the contact surface and the end ramps (both raising it), m."""
+        x = np.asarray(x, dtype=float)
         wear = self.params.wear
-        return np.zeros(np.shape(x)) if wear is None else wear_profile(x, wear.amplitude, wear.wavelength)
+        rise = np.zeros(x.shape) if wear is None else wear_profile(x, wear.amplitude, wear.wavelength)
+        x0, x1 = self.extent
+        for ramp, distance in zip(self.params.ramps, (x - x0, x1 - x)):
+            if ramp is not None:
+                rise = rise + end_ramp(distance, ramp.length, ramp.rise)
+        return rise
 
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Height of the contact surface at rest: static profile plus irregularities, m."""
@@ -96,9 +102,9 @@ class RigidCatenaryModel:
         return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height.reshape(x.shape)
 
 
-# keys that set only the installed support heights: lines that differ in these alone (a Monte
-# Carlo over installation tolerances) share their matrices and the factor of their statics
-HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear"}
+# keys that set only heights (of the supports, or of the contact surface): lines that differ in
+# these alone (a Monte Carlo over installation tolerances) share their matrices and statics
+HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear", "end_ramps"}
 _STRUCTURES: dict[str, _Structure] = {}
 STRUCTURE_MEMORY = 2
 
