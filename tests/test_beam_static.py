@@ -88,3 +88,22 @@ def test_joints_add_their_mass_every_bar_length():
     translation[0::2] = 1.0  # unit w at every node, no rotation: a rigid lift
     added = translation @ (jointed.mass @ translation) - translation @ (bare.mass @ translation)
     assert added == pytest.approx(3 * 12.5, rel=1e-12)  # joints at 2, 12 and 22 m of the 24 m line
+
+
+def test_joint_misalignment_is_seeded_local_and_leaves_the_supports_alone():
+    def model(**extra):
+        return build_catenary(RigidCatenary.model_validate(single_span(n_spans=3, ends="free", seed=7,
+                                                                       support_height_std=1e-3, **extra)))
+
+    joints = [{"offset": 2.0, "every": 10.0, "length": 0.6, "misalignment_std": 1e-3}]
+    bare, jointed, again = model(), model(joints=joints), model(joints=joints)
+    at = np.array([2.0, 12.0, 22.0])
+    bumps = jointed.irregularity(at)
+    expected = np.random.default_rng([7, 1, 0]).normal(0.0, 1e-3, 3)
+    np.testing.assert_allclose(bumps, expected, rtol=1e-12)  # the bump's height at each joint
+    np.testing.assert_array_equal(again.irregularity(at), bumps)  # reproduced by the seed
+    away = np.array([1.5, 5.0, 12.31, 17.0, 23.0])  # beyond 0.3 m from every joint
+    assert not jointed.irregularity(away).any()
+    np.testing.assert_array_equal(jointed.static_height(away), bare.static_height(away))  # supports unchanged
+    other = build_catenary(RigidCatenary.model_validate(single_span(n_spans=3, ends="free", seed=8, joints=joints)))
+    assert not np.allclose(other.irregularity(at), bumps)

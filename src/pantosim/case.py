@@ -92,13 +92,16 @@ class Joint(_Strict):
     """Expansion or busbar joints in the bar, at x = offset + j·every (j = 0, 1, ...) inside the
     line, or once at ``offset``: a lumped mass, and a stretch of ``length`` centred on the joint
     whose bending stiffness is ``stiffness_factor`` times the bar's (resolved to whole elements:
-    those whose middle lies in it)."""
+    those whose middle lies in it). ``misalignment_std`` gives each joint a seeded random
+    misalignment: the contact surface rises (or dips) by h ~ N(0, std) at the joint, along a
+    raised cosine over the joint's stretch."""
 
     offset: NonNegativeFloat = 0.0  # m
     every: PositiveFloat | None = None  # m; None: a single joint at ``offset``
     mass: NonNegativeFloat = 0.0  # kg
     length: PositiveFloat = 0.5  # m
     stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
+    misalignment_std: NonNegativeFloat = 0.0  # m, seeded random height of each joint's bump (catenary.seed)
 
 
 class EndRamp(_Strict):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -81,7 +82,21 @@ class RigidCatenaryModel:
         for ramp, distance in zip(self.params.ramps, (x - x0, x1 - x)):
             if ramp is not None:
                 rise = rise + end_ramp(distance, ramp.length, ramp.rise)
+        for joint, heights in zip(self.params.joints, self._misalignments):
+            if heights is not None:
+                index, offset = _nearest_joint(joint, x, len(heights))
+                inside = np.abs(offset) < 0.5 * joint.length
+                rise = rise + np.where(inside, 0.5 * heights[index] * (1 + np.cos(2 * np.pi * offset / joint.length)),
+                                       0.0)
         return rise
+
+    @cached_property
+    def _misalignments(self) -> list[np.ndarray | None]:
+        """Each joint series' seeded random misalignment heights (None without), m. A stream of
+        its own per series, so that adding joints leaves the support heights as they were."""
+        return [np.random.default_rng([self.params.seed, 1, i]).normal(0.0, joint.misalignment_std,
+                                                                       len(_joint_positions(joint, self.length)))
+                if joint.misalignment_std > 0 else None for i, joint in enumerate(self.params.joints)]
 
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Height of the contact surface at rest: static profile plus irregularities, m."""
@@ -222,14 +237,18 @@ def _element_bending_stiffness(params, nodes: np.ndarray) -> np.ndarray:
     middle = 0.5 * (nodes[1:] + nodes[:-1])
     bending = np.full(len(middle), params.bending_stiffness)
     for joint in params.joints:
-        if joint.every is None:
-            nearest = np.full(len(middle), joint.offset)
-        else:  # the nearest joint of the series, for every element at once
-            count = len(_joint_positions(joint, params.length))
-            index = np.clip(np.round((middle - joint.offset) / joint.every), 0, count - 1)
-            nearest = joint.offset + index * joint.every
-        bending[np.abs(middle - nearest) < 0.5 * joint.length] *= joint.stiffness_factor
+        _, offset = _nearest_joint(joint, middle, len(_joint_positions(joint, params.length)))
+        bending[np.abs(offset) < 0.5 * joint.length] *= joint.stiffness_factor
     return bending
+
+
+def _nearest_joint(joint, x: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """For every x (m), the index of the nearest of a series' ``count`` joints and x minus its
+    position (m), for all x at once."""
+    if joint.every is None:
+        return np.zeros(np.shape(x), dtype=np.int64), x - joint.offset
+    index = np.clip(np.round((x - joint.offset) / joint.every), 0, count - 1).astype(np.int64)
+    return index, x - (joint.offset + index * joint.every)
 
 
 def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
