@@ -116,7 +116,10 @@ def test_zip_mode_and_replicates(tmp_path):
     assert p95[0]["run.speed_kmh"] == "90" and p95[0]["case_id"] == ""
     from pantosim.report import finish_study
 
-    assert any("95th percentile" in note for note in finish_study(outcome)["notes"])
+    finished = finish_study(outcome)
+    assert any("95th percentile" in note for note in finished["notes"])
+    figure = [path for title, path in finished["paths"].items() if "replicates" in str(title)]
+    assert figure and figure[0].stat().st_size > 10_000  # the distributions, drawn
 
 
 def _base_dict():

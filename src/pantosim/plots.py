@@ -27,6 +27,11 @@ def save(fig, out_dir: Path, name: str) -> dict[str, Path]:
     return paths
 
 
+def _value_text(value) -> str:
+    """A sweep value as a tick label."""
+    return f"{value:g}" if isinstance(value, int | float) else str(value)
+
+
 def _label(axes: dict) -> str:
     return ", ".join(f"{k.split('.')[-1]} = {v:g}" if isinstance(v, (int, float)) else f"{k} = {v}"
                      for k, v in axes.items()) or "base case"
@@ -71,8 +76,7 @@ def box_plots(cases: list, out_dir: Path) -> dict[str, Path]:
     names = list(cases[0][1]) if cases else []
     fig, axes = plt.subplots(1, len(names), figsize=(max(5.0, 0.55 * len(cases)) * len(names), 4),
                              squeeze=False, sharey=True, layout="constrained")
-    labels = ["\n".join(f"{v:g}" if isinstance(v, (int, float)) else str(v) for v in item.axes.values())
-              for item, _ in cases]
+    labels = ["\n".join(_value_text(v) for v in item.axes.values()) for item, _ in cases]
     keys = " / ".join(k.split(".")[-1] for k in cases[0][0].axes) if cases else ""
     for ax, name in zip(axes[0], names):
         ax.boxplot([forces[name][1] for _, forces in cases], showfliers=False)
@@ -82,6 +86,35 @@ def box_plots(cases: list, out_dir: Path) -> dict[str, Path]:
         ax.grid(alpha=0.3, axis="y")
     axes[0, 0].set_ylabel("contact force (N)")
     return save(fig, out_dir, "boxplots")
+
+
+def replicate_distributions(rows: list[dict], limit: float, out_dir: Path) -> dict[str, Path] | None:
+    """σ/Fm and Fm + 3σ over a study's replicates, a box per sweep point, a panel row per
+    pantograph, with the quality limit and the 95th percentile marked. None without replicates."""
+    by_point: dict[tuple, list[dict]] = {}
+    for row in rows:
+        by_point.setdefault((row["point"], row["pantograph"]), []).append(row)
+    if not rows or max(len(v) for v in by_point.values()) < 2:
+        return None
+    names = list(dict.fromkeys(row["pantograph"] for row in rows))
+    points = sorted({row["point"] for row in rows})
+    axis_keys = [k for k in rows[0] if "." in k]
+    first = {p: next(row for row in rows if row["point"] == p) for p in points}
+    labels = ["\n".join(_value_text(first[p][k]) for k in axis_keys) or str(p) for p in points]
+    fig, axes = plt.subplots(len(names), 2, figsize=(max(6.0, 0.6 * len(points)) * 2, 3.2 * len(names)),
+                             squeeze=False, layout="constrained")
+    for row_axes, name in zip(axes, names):
+        for ax, (title, value) in zip(row_axes, (("σ/Fm", lambda r: r["std"] / r["mean"]),
+                                                 ("Fm + 3σ (N)", lambda r: r["stat_max"]))):
+            data = [[value(r) for r in by_point.get((p, name), [])] for p in points]
+            ax.boxplot(data, whis=(5, 95), showfliers=True)  # whiskers at the 5th and 95th percentiles
+            ax.set_xticks(range(1, len(points) + 1), labels, fontsize=8)
+            ax.set_title(f"{name}: {title} over the replicates")
+            ax.grid(alpha=0.3, axis="y")
+            if title == "σ/Fm":
+                ax.axhline(limit, color="r", ls="--", lw=1, label=f"limit {limit:g}")
+                ax.legend(fontsize=8)
+    return save(fig, out_dir, "replicates")
 
 
 def quality_map(rows: list[dict], limit: float, out_dir: Path) -> dict[str, Path] | None:

@@ -191,6 +191,9 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
         quality = plots.quality_map(rows, study.spec.criteria.max_std_ratio, out)
         if quality:
             figures["σ/Fm over speed and span"] = quality["png"]
+    spread = plots.replicate_distributions(rows, study.spec.criteria.max_std_ratio, out)
+    if spread:
+        figures["Distributions over the replicates (whiskers at the 5th and 95th percentiles)"] = spread["png"]
     first = study.cases[0].case
     for title, draw in plots.CATENARY_FIGURES.get(first.catenary.type, ()):  # what this catenary type draws
         figures[title] = draw(first, out)["png"]
