@@ -61,7 +61,8 @@ def test_undecodable_and_deep_files_are_refused(tmp_path, content, reason):
     ("dt = 5e-4", "dt = 1e-8", "run.dt"),
     ("probes = [16.0]", "probes = [" + ", ".join(str(0.0003 * i) for i in range(100_000)) + "]", "run.probes"),
 ])
-def test_cases_too_large_are_refused_before_allocating(tmp_case, old, new, key):
+def test_cases_too_large_are_refused_before_allocating(tmp_case, monkeypatch, old, new, key):
+    monkeypatch.setenv("PANTOSIM_MAX_MEMORY_GB", "8")  # the default is half the machine's memory
     path = tmp_case(replace(old, new))
     result = run(path)
     assert_refused(result, path, key, "GB")
