@@ -107,3 +107,23 @@ def test_joint_misalignment_is_seeded_local_and_leaves_the_supports_alone():
     np.testing.assert_array_equal(jointed.static_height(away), bare.static_height(away))  # supports unchanged
     other = build_catenary(RigidCatenary.model_validate(single_span(n_spans=3, ends="free", seed=8, joints=joints)))
     assert not np.allclose(other.irregularity(at), bumps)
+
+
+def test_random_wear_is_seeded_never_negative_and_leaves_the_supports_alone():
+    def model(seed, random_std):
+        return build_catenary(RigidCatenary.model_validate(single_span(
+            n_spans=3, ends="free", seed=seed, support_height_std=1e-3,
+            wear={"amplitude": 0.0, "wavelength": 0.5, "random_std": random_std})))
+
+    worn, again, other, plain = model(3, 2e-4), model(3, 2e-4), model(4, 2e-4), model(3, 0.0)
+    knots = np.arange(0.0, 24.0 + 0.5, 0.5)
+    expected = np.abs(np.random.default_rng([3, 2]).normal(0.0, 2e-4, len(knots)))
+    np.testing.assert_allclose(worn.irregularity(knots[knots <= 24.0]), expected[knots <= 24.0], rtol=1e-12)
+    x = np.linspace(0.0, 24.0, 20001)
+    wear = worn.irregularity(x)
+    assert wear.min() >= 0.0 and np.abs(np.diff(wear)).max() < 1e-5  # no negative wear, no jumps
+    np.testing.assert_array_equal(again.irregularity(x), wear)
+    assert not np.allclose(other.irregularity(x), wear)
+    assert not plain.irregularity(x).any()
+    np.testing.assert_array_equal(worn.static_height(x), plain.static_height(x))  # supports unchanged
+    assert 0.5 * 2e-4 < wear.std() + wear.mean() < 2 * 2e-4  # of the order of σ

@@ -114,10 +114,13 @@ class EndRamp(_Strict):
 
 
 class Wear(_Strict):
-    """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface."""
+    """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface; with
+    ``random_std`` > 0 plus a seeded random wear: depths |N(0, σ)| (wear only removes) at knots
+    every λ, joined by a monotone cubic (PCHIP, so never negative)."""
 
     amplitude: NonNegativeFloat  # m (A)
     wavelength: PositiveFloat  # m (λ)
+    random_std: NonNegativeFloat = 0.0  # m (σ), seeded by catenary.seed
 
 
 class RigidCatenary(_Strict):

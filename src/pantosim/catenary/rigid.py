@@ -17,6 +17,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 from scipy.constants import g as STANDARD_GRAVITY
+from scipy.interpolate import PchipInterpolator
 from scipy.sparse.linalg import splu
 
 from ..irregularity import end_ramp, wear_profile
@@ -78,6 +79,8 @@ class RigidCatenaryModel:
         x = np.asarray(x, dtype=float)
         wear = self.params.wear
         rise = np.zeros(x.shape) if wear is None else wear_profile(x, wear.amplitude, wear.wavelength)
+        if self._random_wear is not None:
+            rise = rise + self._random_wear(np.clip(x, *self.extent))
         x0, x1 = self.extent
         for ramp, distance in zip(self.params.ramps, (x - x0, x1 - x)):
             if ramp is not None:
@@ -89,6 +92,17 @@ class RigidCatenaryModel:
                 rise = rise + np.where(inside, 0.5 * heights[index] * (1 + np.cos(2 * np.pi * offset / joint.length)),
                                        0.0)
         return rise
+
+    @cached_property
+    def _random_wear(self):
+        """The seeded random wear W_r(x) (m) as a function, or None. A stream of its own."""
+        wear = self.params.wear
+        if wear is None or wear.random_std == 0:
+            return None
+        x0, x1 = self.extent
+        knots = np.arange(x0, x1 + wear.wavelength, wear.wavelength)
+        depth = np.abs(np.random.default_rng([self.params.seed, 2]).normal(0.0, wear.random_std, len(knots)))
+        return PchipInterpolator(knots, depth, extrapolate=False)
 
     @cached_property
     def _misalignments(self) -> list[np.ndarray | None]:
