@@ -482,11 +482,12 @@ def _depth(value: Any) -> int:
 def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | None = None) -> Case:
     """Validate a case given as plain data (the parsed TOML). Every problem found is reported
     in one CaseError, each with its key (pantographs named, as overrides address them)."""
-    if _depth(raw) > MAX_DEPTH or _depth(_parse_overrides(overrides)) > MAX_DEPTH:
+    parsed = _parse_overrides(overrides)
+    if _depth(raw) > MAX_DEPTH or _depth(parsed) > MAX_DEPTH:
         raise CaseError(f"the case nests tables or arrays more than {MAX_DEPTH} levels deep")
     data = copy.deepcopy(raw)
     _name_pantographs(data)  # first, so that overrides may address pantographs by name
-    for key, value in _parse_overrides(overrides).items():
+    for key, value in parsed.items():
         _set_dotted(data, key, value)
     _name_pantographs(data)  # again, for pantographs that the overrides brought in
     data = _resolve_presets(data)

@@ -147,15 +147,11 @@ def summary_command(path, as_json):
 
 def format_study_rows(rows: list[dict]) -> str:
     """A study's statistics, a line per case and pantograph."""
+    from .report import format_rows
+
     if not rows:
         return "no finished cases"
-    columns = list(rows[0])
-    cells = [[f"{r[c]:.2f}" if isinstance(r[c], float) else str(r[c]) for c in columns] for r in rows]
-    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths))]
-    lines.append("-" * len(lines[0]))
-    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in cells]
-    return "\n".join(lines)
+    return format_rows([{k: f"{v:.2f}" if isinstance(v, float) else str(v) for k, v in row.items()} for row in rows])
 
 
 @main.command()

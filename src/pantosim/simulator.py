@@ -76,7 +76,8 @@ class Simulator:
         self.case = case
         self.solver_name = solver or case.run.solver
         refusals, warnings = sanity(case, self.solver_name)
-        refusals += budget_problems(case, self.solver_name)
+        if self.solver_name != case.run.solver:  # the case's own solver was budgeted when it was validated
+            refusals += budget_problems(case, self.solver_name)
         if refusals:
             raise CaseError.of(refusals)
         self.warnings = [f"{key}: {reason}" for key, reason in warnings]

@@ -161,7 +161,7 @@ def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") 
                 raise CaseError.of([(f"sweep.{key}" if key in axes else key,
                                      f"{reason} (in the case with {where})" if where else reason)
                                     for key, reason in err.problems], file=base_file) from None
-            cases.append(StudyCase(case_id(case), point, axes, replicate, case))
+            cases.append(StudyCase(case.digest(), point, axes, replicate, case))
     return Study(spec=spec, cases=cases, source=source)
 
 
@@ -199,11 +199,6 @@ def _sweep_points(spec: StudySpec) -> list[dict[str, Any]]:
     else:
         rows = itertools.product(*spec.sweep.values())
     return [dict(zip(keys, row)) for row in rows] or [{}]
-
-
-def case_id(case: Case) -> str:
-    """A short hash of the resolved case's content."""
-    return case.digest()
 
 
 # --------------------------------------------------------------------------- running
