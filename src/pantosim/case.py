@@ -90,18 +90,35 @@ class PointMasses(_Strict):
 
 class Joint(_Strict):
     """Expansion or busbar joints in the bar, at x = offset + j·every (j = 0, 1, ...) inside the
-    line, or once at ``offset``: a lumped mass, and a stretch of ``length`` centred on the joint
+    bar, or once at ``offset``: a lumped mass, and a stretch of ``length`` centred on the joint
     whose bending stiffness is ``stiffness_factor`` times the bar's (resolved to whole elements:
-    those whose middle lies in it). ``misalignment_std`` gives each joint a seeded random
+    those whose middle lies in it), or, for a hinge, whose rotational stiffness is
+    ``rotational_stiffness`` (the stretch gets EI = k_θ·l, l its resolved length, so that its
+    bending compliance l/EI is 1/k_θ). ``misalignment_std`` gives each joint a seeded random
     misalignment: the contact surface rises (or dips) by h ~ N(0, std) at the joint, along a
-    raised cosine over the joint's stretch."""
+    raised cosine over the joint's stretch. Expansion joints get a statistics zone each."""
 
+    kind: Literal["busbar", "expansion"] = "busbar"
     offset: NonNegativeFloat = 0.0  # m
     every: PositiveFloat | None = None  # m; None: a single joint at ``offset``
     mass: NonNegativeFloat = 0.0  # kg
     length: PositiveFloat = 0.5  # m
     stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
+    rotational_stiffness: PositiveFloat | None = None  # N·m/rad: a hinge (instead of stiffness_factor)
     misalignment_std: NonNegativeFloat = 0.0  # m, seeded random height of each joint's bump (catenary.seed)
+
+    @model_validator(mode="after")
+    def _one_stiffness(self) -> Joint:
+        if self.rotational_stiffness is not None and "stiffness_factor" in self.model_fields_set:
+            raise ValueError("give stiffness_factor or rotational_stiffness (a hinge), not both")
+        return self
+
+    def positions(self, length: float) -> list[float]:
+        """x of every joint of the series on a bar of ``length`` (m), from the bar's start."""
+        if self.every is None:
+            return [self.offset]
+        count = capped(max(length * (1 + 1e-12) - self.offset, 0.0) / self.every) + 1
+        return [self.offset + j * self.every for j in range(min(count, 10**7))]
 
 
 class EndRamp(_Strict):
@@ -123,30 +140,88 @@ class Wear(_Strict):
     random_std: NonNegativeFloat = 0.0  # m (σ), seeded by catenary.seed
 
 
-class RigidCatenary(_Strict):
-    """Overhead conductor rail: Euler–Bernoulli bar on equivalent Π suspensions."""
+class _BarKeys(_Strict):
+    """Keys that describe one bar (one anchor section): the line's defaults, or a section's own."""
 
-    type: Literal["rigid"] = "rigid"
     span: PositiveFloat  # m, distance between suspensions
-    n_spans: Annotated[Count, Field(ge=1)]
+    n_spans: Annotated[Count, Field(ge=1)] | None = None  # with sections: each section's default
     bending_stiffness: PositiveFloat  # N·m² (EI)
     mass_per_length: PositiveFloat  # kg/m (ρA)
     element_length: PositiveFloat = 0.1  # m, target finite-element length
     ends: EndCondition | tuple[EndCondition, EndCondition] = "free"
-    gravity: Flag = True
     rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
     suspension: Suspension
-    point_masses: list[PointMasses] = []
-    joints: list[Joint] = []
+    point_masses: list[PointMasses] = []  # offsets from the bar's start
+    joints: list[Joint] = []  # offsets from the bar's start
     wear: Wear | None = None
     end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None  # both ends, or (start, end)
     support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
     support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
+
+
+BAR_KEYS = tuple(_BarKeys.model_fields)
+
+
+class Section(_Strict):
+    """One anchor section of a line: its own bar from x = ``start`` (its first support, m) over
+    ``n_spans`` spans. Every other key is optional; an omitted one takes the ``[catenary]``
+    value. Positions inside the section (point masses, joints) are measured from its start."""
+
+    start: NonNegativeFloat  # m
+    span: PositiveFloat | None = None
+    n_spans: Annotated[Count, Field(ge=1)] | None = None
+    bending_stiffness: PositiveFloat | None = None
+    mass_per_length: PositiveFloat | None = None
+    element_length: PositiveFloat | None = None
+    ends: EndCondition | tuple[EndCondition, EndCondition] | None = None
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] | None = None
+    suspension: Suspension | None = None
+    point_masses: list[PointMasses] | None = None
+    joints: list[Joint] | None = None
+    wear: Wear | None = None
+    end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None
+    support_height_deviations: list[FiniteFloat] | None = None
+    support_height_std: NonNegativeFloat | None = None
+    seed: Annotated[Count, Field(lt=2**63)] | None = None  # default: derived from catenary.seed and the index
+
+
+# keys that set only heights (of the supports, or of the contact surface): bars that differ in
+# these alone share their matrices, modes and statics
+HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear", "end_ramps"}
+EXPANSION_ZONE_SPANS = 0.5  # an expansion joint's zone reaches this many spans to either side
+
+
+class RigidCatenary(_BarKeys):
+    """Overhead conductor rail: Euler–Bernoulli bars on equivalent Π suspensions; one bar, or a
+    chain of anchor sections (``sections``) that may overlap."""
+
+    type: Literal["rigid"] = "rigid"
+    gravity: Flag = True
     seed: Annotated[Count, Field(lt=2**63)] = 0  # seeds the random support heights (a study's replicates vary it)
+    sections: list[Section] | None = None  # anchor sections in order along x (None: one bar from x = 0)
+
+    def bars(self) -> list[RigidCatenary]:
+        """The line's bars, each as a one-bar catenary starting at its own x = 0 (see
+        ``starts``): the sections with the line's values as defaults, or the line itself.
+        Section 0 keeps the line's seed, so one explicit section is the line without sections."""
+        if self.sections is None:
+            return [self]
+        base = self.model_dump(exclude={"sections"})
+        bars = []
+        for index, section in enumerate(self.sections):
+            own = {key: getattr(section, key) for key in section.model_fields_set - {"start"}}
+            own.setdefault("seed", self.seed if index == 0 else _derived_seed(self.seed, index))
+            bars.append(RigidCatenary.model_validate({**base, **own}))
+        return bars
+
+    @property
+    def starts(self) -> list[float]:
+        """x of each bar's first support, m."""
+        return [0.0] if self.sections is None else [s.start for s in self.sections]
 
     @property
     def length(self) -> float:
-        """Length of the line in m."""
+        """Length of one bar in m (its n_spans spans)."""
         return self.span * self.n_spans
 
     @property
@@ -161,26 +236,97 @@ class RigidCatenary(_Strict):
     @property
     def extent(self) -> tuple[float, float]:
         """x of the line's first and last point, m."""
-        return 0.0, self.length
+        if self.sections is None:
+            return 0.0, self.length
+        ends = [start + bar.length for start, bar in zip(self.starts, self.bars())]
+        return self.starts[0], max(ends)
 
     def window(self, skip_spans: int) -> tuple[float, float]:
-        """The line less ``skip_spans`` spans at each end, m."""
-        return skip_spans * self.span, self.length - skip_spans * self.span
+        """The line less ``skip_spans`` spans at each end (of its first and last bar), m."""
+        bars, starts = self.bars(), self.starts
+        return starts[0] + skip_spans * bars[0].span, starts[-1] + bars[-1].length - skip_spans * bars[-1].span
+
+    def zones(self) -> list[Zone]:
+        """The line's own zones: every overlap of two sections, and every expansion joint (half
+        a span to either side of it)."""
+        found = []
+        bars, starts = self.bars(), self.starts
+        for k in range(len(bars) - 1):
+            end = starts[k] + bars[k].length
+            if starts[k + 1] < end:
+                found.append(Zone(name=f"overlap {k + 1}-{k + 2}", start=starts[k + 1], end=end))
+        for start, bar in zip(starts, bars):
+            for joint in bar.joints:
+                if joint.kind != "expansion":
+                    continue
+                for x in joint.positions(bar.length):
+                    reach = EXPANSION_ZONE_SPANS * bar.span
+                    name = f"expansion joint at {start + x:g} m"
+                    found.append(Zone(name=name, start=max(start, start + x - reach),
+                                      end=min(start + bar.length, start + x + reach)))
+        return found
 
     def size(self, cutoff_hz: float) -> dict[str, int]:
         """What the model will hold, known before it is built: DOFs, supports, lumped masses
         and (an over-estimate of) the modes below ``cutoff_hz``: the bar's bending modes up to
-        wavenumber (ω²ρA/EI)^¼, plus one per suspension."""
+        wavenumber (ω²ρA/EI)^¼, plus one per suspension. Over sections: the sums, and under
+        ``distinct_modes`` the modes of the distinct bars only (the modal solver's memory),
+        under ``section_modes`` the most of any one bar."""
+        if self.sections is not None:
+            sizes = [bar.size(cutoff_hz) for bar in self.bars()]
+            total = {key: sum(size[key] for size in sizes) for key in sizes[0]}
+            distinct = {bar.model_dump_json(exclude=HEIGHT_KEYS): size for bar, size in zip(self.bars(), sizes)}
+            total["distinct_modes"] = sum(size["modes"] for size in distinct.values())
+            total["distinct_dofs"] = sum(size["dofs"] for size in distinct.values())
+            total["section_modes"] = max(size["modes"] for size in sizes)
+            return total
         per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
         masses = sum(1 if pm.every is None else capped(max(self.length - pm.offset, 0.0) / pm.every) + 1
                      for pm in [*self.point_masses, *self.joints])
         wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
         dofs = 2 * (per_span * self.n_spans + 1)
         modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
-        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes}
+        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes,
+                "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes}
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
+        if self.sections is None:
+            if self.n_spans is None:
+                return [("n_spans", "required key is missing (or give sections)")]
+            return self._bar_problems()
+        if not self.sections:
+            return [("sections", "give at least one section (or leave sections out for one bar)")]
+        found = []
+        for k, section in enumerate(self.sections):
+            if section.n_spans is None and self.n_spans is None:
+                found.append((f"sections[{k}].n_spans", "required key is missing (or give catenary.n_spans)"))
+        if found:
+            return found
+        bars, starts = self.bars(), self.starts
+        for k, bar in enumerate(bars):
+            found += [(f"sections[{k}].{key}", reason) for key, reason in bar._bar_problems()]
+        for k in range(len(bars) - 1):
+            end = starts[k] + bars[k].length
+            if starts[k + 1] <= starts[k]:
+                found.append((f"sections[{k + 1}].start", f"start {starts[k + 1]} m must lie beyond section {k + 1}'s "
+                                                          f"start ({starts[k]} m): sections go in order along x"))
+            elif starts[k + 1] > end:
+                found.append((f"sections[{k + 1}].start", f"start {starts[k + 1]} m leaves a gap after section "
+                                                          f"{k + 1}, which ends at {end} m: sections must touch or "
+                                                          "overlap"))
+            elif starts[k + 1] < starts[k] + 0.5 * bars[k].length:
+                found.append((f"sections[{k + 1}].start", f"section {k + 2} overlaps more than half of section "
+                                                          f"{k + 1}: overlaps are a few spans of two bars"))
+        for k in range(len(bars) - 2):
+            end = starts[k] + bars[k].length
+            if starts[k + 2] <= end:
+                found.append((f"sections[{k + 2}].start", f"section {k + 3} starts at {starts[k + 2]} m, before "
+                                                          f"section {k + 1} ends ({end} m): at most two bars may "
+                                                          "overlap at any point"))
+        return found
+
+    def _bar_problems(self) -> list[tuple[str, str]]:
         found = []
         if self.element_length > self.span:
             found.append(("element_length", f"element_length {self.element_length} m is longer than the span "
@@ -202,6 +348,12 @@ class RigidCatenary(_Strict):
                 found.append((f"point_masses[{i}].offset", f"offset {pm.offset} m lies beyond the line's end "
                                                            f"({self.length} m)"))
         return found
+
+
+def _derived_seed(seed: int, index: int) -> int:
+    """Section ``index``'s seed from the line's: a stream of its own, reproducible."""
+    digest = hashlib.sha256(f"{seed}/section/{index}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") >> 1
 
 
 # --------------------------------------------------------------------------- pantographs
@@ -349,7 +501,7 @@ class Run(_Strict):
 
 
 OUTPUT_VARIABLES = ("contact_force", "contact_force_filtered", "head_displacement", "wire_height", "position",
-                    "speed", "probe_displacement", "support_uplift_max", "row_force")
+                    "speed", "probe_displacement", "support_uplift_max", "row_force", "contact_force_by_section")
 
 
 class Output(_Strict):
@@ -399,6 +551,12 @@ class Case(_Strict):
     def window(self) -> tuple[float, float]:
         """x range of the statistics: the line less ``skip_spans`` spans at each end, m."""
         return self.catenary.window(self.run.skip_spans)
+
+    @property
+    def zones(self) -> list[Zone]:
+        """Every stretch with statistics of its own: the line's (overlaps, expansion joints),
+        then the user's (run.zones)."""
+        return [*self.catenary.zones(), *self.run.zones]
 
     def digest(self) -> str:
         """A short hash of the resolved case's content (a study names its cases by it)."""
@@ -733,7 +891,11 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
             if start + panto.offset > x1 or end + panto.offset < x0:
                 problems.append((f"{where[panto.name]}.offset", f"pantograph {panto.name!r} never enters the "
                                                                  f"analysis window [{x0}, {x1}] m"))
+    own = {zone.name for zone in case.catenary.zones()}
     for zone in run.zones:
+        if zone.name in own:
+            problems.append((f"run.zones.{zone.name}", f"zone name {zone.name!r} is one of the line's own zones; "
+                                                       "choose another"))
         if zone.start < x_first or zone.end > x_last:
             problems.append((f"run.zones.{zone.name}", f"zone [{zone.start}, {zone.end}] m reaches beyond the line "
                                                        f"[{x_first}, {x_last}] m"))

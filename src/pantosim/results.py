@@ -39,6 +39,8 @@ UNITS = {
     "speed": "m/s",
     "row": "",
     "row_force": "N",
+    "section": "m",
+    "contact_force_by_section": "N",
 }
 
 DESCRIPTIONS = {
@@ -55,6 +57,8 @@ DESCRIPTIONS = {
     "speed": "train speed",
     "row": "contact row: a pantograph's collector strip, or a fixed unilateral element of the catenary",
     "row_force": "contact force of each row",
+    "section": "x of the first support of each anchor section",
+    "contact_force_by_section": "contact force of each pantograph on each section's bar (0 where it does not touch it)",
 }
 
 
@@ -97,7 +101,7 @@ class Result:
         names = {}
         if self.keeps_histories:
             names["netcdf"] = "result.nc"
-            self.dataset.to_netcdf(folder / "result.nc")
+            self.dataset.to_netcdf(folder / "result.nc", encoding=_compressed(self.dataset))
             if csv:
                 names["csv"] = "timeseries.csv"
                 self.to_csv(folder / "timeseries.csv")
@@ -144,7 +148,8 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
             own = np.flatnonzero(rows.pantograph == lumped[panto.name])
             force[index] = row_force[:, own].sum(axis=1)
             head[index] = out.collector[:, own[0]]
-            wire[index] = (out.collector[:, own] - out.gap[:, own]).mean(axis=1)
+            surface = (out.collector[:, own] - out.gap[:, own]).reshape(n_steps, -1, system.catenary.bars)
+            wire[index] = surface.min(axis=2).mean(axis=1)  # per strip, the bar it is under (the lower)
         else:
             i = moving[panto.name]
             force[index] = panto.uplift.force(3.6 * speed)
@@ -169,7 +174,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
               "pantographs": [{"name": name, **statistics(row, (position[row] >= zone.start)
                                                           & (position[row] <= zone.end))}
                               for row, name in enumerate(names)]}
-             for zone in case.run.zones]
+             for zone in case.zones]
     supports = system.catenary.support_x
     support_window = (supports >= x0) & (supports <= x1)
 
@@ -219,11 +224,17 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
             coords["row"] = rows.names
         output = case.output
         variables = {name: value for name, value in variables.items() if output.keeps(name)}
-        if output.decimate > 1:  # the statistics above were taken on every sample
-            keep = slice(None, None, output.decimate)
+        keep = slice(None, None, output.decimate)  # the statistics above were taken on every sample
+        if output.decimate > 1:
             coords["time"] = time[keep]
             variables = {name: (dims, data[..., keep] if dims[-1] == "time" else data)
                          for name, (dims, data) in variables.items()}
+        sections = system.catenary.parts
+        if len(sections) > 1 and output.keeps("contact_force_by_section"):
+            variables["contact_force_by_section"] = (("pantograph", "section", "time"),
+                                                     _force_by_section(system, train_x[keep], row_force[keep],
+                                                                       force[:, keep]))
+            coords["section"] = [part.start for part in sections]
         dataset = xr.Dataset(
             variables,
             coords=coords,
@@ -243,6 +254,26 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         return dataset
 
     return Result(dataset=build_dataset, summary=summary)
+
+
+def _force_by_section(system: System, train_x: np.ndarray, row_force: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """(pantograph, section, time): each pantograph's contact force on each section's bar, N.
+    A lumped head's rows each touch the section of their slot; a moving force acts on the
+    lowest bar under it."""
+    case, rows, catenary = system.case, system.rows, system.catenary
+    out = np.zeros((len(case.pantographs), len(catenary.parts), len(train_x)))
+    steps = np.arange(len(train_x))
+    lumped = {p.name: i for i, p in enumerate(system.lumped)}
+    for index, panto in enumerate(case.pantographs):
+        if panto.name in lumped:
+            for r in np.flatnonzero(rows.pantograph == lumped[panto.name]):
+                section = catenary.section_index(train_x + rows.offset[r], rows.bar[r])
+                on = section >= 0
+                out[index, section[on], steps[on]] += row_force[on, r]
+        else:
+            section = catenary.section_index(train_x + panto.offset)
+            out[index, section, steps] = force[index]
+    return out
 
 
 RUN_FILES = {"result.nc", "summary.json", "timeseries.csv"}
@@ -278,6 +309,11 @@ def _refuse_runaway(time, train_x, row_force, heights, support_max) -> None:
     if finite.size and finite.max() > MAX_DISPLACEMENT:
         raise SimulationDiverged(float(time[-1]), float(train_x[-1]), f"a support rose by {finite.max():.3g} m, "
                                  f"beyond {MAX_DISPLACEMENT:g} m")
+
+
+def _compressed(dataset) -> dict:
+    """NetCDF encoding: the per-section forces, mostly zeros on a long line, compressed."""
+    return {name: {"zlib": True, "complevel": 1} for name in ("contact_force_by_section",) if name in dataset}
 
 
 def sha256(path: Path) -> str:

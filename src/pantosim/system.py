@@ -25,11 +25,13 @@ SUPPORT_SAMPLE_S = 5e-4  # s, sampling interval of the support uplift (10 sample
 
 @dataclass(frozen=True, eq=False)
 class Rows:
-    """Contact rows: the first ``moving`` move with the train (collector strips of lumped
-    pantographs), the rest are the catenary's fixed unilateral elements."""
+    """Contact rows: the first ``moving`` move with the train (one per collector strip of a
+    lumped pantograph and bar slot of the catenary, strip-major), the rest are the catenary's
+    fixed unilateral elements."""
 
     names: list[str]
     pantograph: np.ndarray  # (R,) index of the owning lumped pantograph, −1 for fixed rows
+    bar: np.ndarray  # (R,) the catenary's bar slot the row touches, −1 for fixed rows
     collector: np.ndarray  # (R,) pantograph-block DOF of the head, −1 for fixed rows
     offset: np.ndarray  # (R,) m: along-track offset from the leading point (moving rows), x (fixed)
     stiffness: np.ndarray  # (R,) N/m
@@ -60,6 +62,11 @@ class Chunk:
     @property
     def size(self) -> int:
         return len(self.time)
+
+    def steps(self, a: int, b: int) -> Chunk:
+        """The chunk's steps a .. b − 1 (indices within the chunk) as a chunk of their own."""
+        fields = {name: value[a:b] for name, value in vars(self).items() if isinstance(value, np.ndarray)}
+        return Chunk(first=self.first + a, **fields)
 
 
 @dataclass(eq=False)
@@ -113,7 +120,7 @@ class System:
         speed = trajectory.speed(time)
         rows, n = self.rows, len(time)
         x = train_x[:, None] + rows.offset[None, :rows.moving]
-        dofs, weights, surface = self.catenary.geometry(x)
+        dofs, weights, surface = self._moving_geometry(x)
         if rows.count > rows.moving:  # fixed rows: the same every step
             fixed = self.catenary.fixed_rows
             dofs = np.concatenate([dofs, np.broadcast_to(fixed.dofs, (n, *fixed.dofs.shape))], axis=1)
@@ -130,6 +137,14 @@ class System:
         return Chunk(first, time, train_x, speed, np.ascontiguousarray(dofs), np.ascontiguousarray(weights),
                      np.ascontiguousarray(surface), fdofs, fweights, values, fsurface,
                      self._pantograph_load(time, speed_kmh, bases))
+
+    def _moving_geometry(self, x: np.ndarray):
+        """Geometry of the moving rows at their positions x (n, R_moving): each on its bar slot."""
+        bars = self.catenary.bars
+        if bars == 1:
+            return self.catenary.geometry(x, 0)
+        parts = [self.catenary.geometry(x[:, bar::bars], bar) for bar in range(bars)]  # rows are strip-major
+        return tuple(np.stack(arrays, axis=2).reshape(*x.shape, *arrays[0].shape[2:]) for arrays in zip(*parts))
 
     def _pantograph_load(self, time, speed_kmh, bases) -> np.ndarray:
         """(n, d): uplift F0(v) plus the car-body spring and dashpot on each lowest mass."""
@@ -154,7 +169,8 @@ def build_system(case: Case) -> System:
     lumped = [p for p in case.pantographs if p.model == "lumped"]
     moving = [p for p in case.pantographs if p.model == "force"]
     blocks_m, blocks_c, blocks_k, lowest = [], [], [], []
-    names, owner, collector, offset, stiffness = [], [], [], [], []
+    names, owner, collector, offset, stiffness, bars = [], [], [], [], [], []
+    slots = catenary.bars
     d = 0
     for index, p in enumerate(lumped):
         m, c, k = panto.chain_matrices(p.masses, p.stiffnesses, p.dampings)
@@ -163,15 +179,19 @@ def build_system(case: Case) -> System:
         blocks_k.append(k)
         lowest.append(d + len(p.masses) - 1)
         for s, strip in enumerate(p.strips):
-            names.append(p.name if len(p.strips) == 1 else f"{p.name}/strip{s + 1}")
-            owner.append(index)
-            collector.append(d)
-            offset.append(p.offset + strip)
-            stiffness.append(case.contact.stiffness / len(p.strips))
+            for bar in range(slots):
+                name = p.name if len(p.strips) == 1 else f"{p.name}/strip{s + 1}"
+                names.append(name if slots == 1 else f"{name}/slot{bar + 1}")
+                owner.append(index)
+                collector.append(d)
+                offset.append(p.offset + strip)
+                stiffness.append(case.contact.stiffness / len(p.strips))
+                bars.append(bar)
         d += len(p.masses)
     fixed = catenary.fixed_rows
     rows = Rows(names=names + list(fixed.names),
                 pantograph=np.array(owner + [-1] * fixed.count, dtype=np.int64),
+                bar=np.array(bars + [-1] * fixed.count, dtype=np.int64),
                 collector=np.array(collector + [-1] * fixed.count, dtype=np.int64),
                 offset=np.concatenate([np.array(offset, dtype=float), np.full(fixed.count, np.nan)]),
                 stiffness=np.concatenate([np.array(stiffness, dtype=float), fixed.stiffness]),
@@ -220,9 +240,10 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     rows, case = system.rows, system.case
     x0, x1 = case.window
     offsets = np.array([p.offset for p in system.lumped])
-    owner, row_offset = rows.pantograph[:rows.moving], rows.offset[:rows.moving]
-    total_stiffness = np.bincount(owner, rows.stiffness[:rows.moving])  # K of each head, N/m
-    share = rows.stiffness[:rows.moving] / total_stiffness[owner]
+    strips = np.flatnonzero(rows.bar[:rows.moving] == 0)  # one row per strip, on the lowest bar over it
+    owner, row_offset, row_stiffness = rows.pantograph[strips], rows.offset[strips], rows.stiffness[strips]
+    total_stiffness = np.bincount(owner, row_stiffness)  # K of each head, N/m
+    share = row_stiffness / total_stiffness[owner]
     membership = (owner[:, None] == np.arange(n_p)[None, :]) * share[:, None]  # (R, P): Σ over a head's rows
     first_in, last_in = _window_steps(trajectory, n_steps, system.dt, offsets, x0, x1)
     irregularity, mean_uplift = np.zeros(n_p), np.zeros(n_p)
@@ -246,12 +267,12 @@ def working_heights(system: System, trajectory: Trajectory, n_steps: int, static
     points = np.concatenate([x[:, None] + row_offset,
                              x[:, None] + np.array([p.offset for p in system.moving_forces]).reshape(1, -1)], axis=1)
     dofs, weights = system.catenary.locate(points)
-    static = system.catenary.static_height(points[:, :rows.moving])
+    static = system.catenary.static_height(points[:, :len(strips)])
     f0 = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])
     forces = np.concatenate([f0[:, owner] * share,
                              np.column_stack([p.uplift.force(speed_kmh) for p in system.moving_forces])
                              if system.moving_forces else np.zeros((len(t), 0))], axis=1)
-    rise = static_rise(dofs, weights, forces)[:, :rows.moving] + static
+    rise = static_rise(dofs, weights, forces)[:, :len(strips)] + static
     weighted_rise = rise @ membership
     mean_rise = np.empty(n_p)
     for p in range(n_p):

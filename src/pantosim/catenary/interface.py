@@ -3,10 +3,22 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 POINT_DOFS = 4
+ABSENT_HEIGHT = 100.0  # m: the surface a contact row sees where its bar is absent, far above any head
+
+
+class Part(NamedTuple):
+    """A mechanically independent piece of a catenary (an anchor section's bar): its model, whose
+    dynamic DOFs are the catenary's from ``dof_offset`` on, and the x range it covers (m)."""
+
+    dof_offset: int
+    model: object
+    start: float
+    end: float
 
 
 class OutsideStructure(ValueError):

@@ -20,10 +20,11 @@ from scipy.constants import g as STANDARD_GRAVITY
 from scipy.interpolate import PchipInterpolator
 from scipy.sparse.linalg import splu
 
+from ..case import HEIGHT_KEYS
 from ..irregularity import end_ramp, wear_profile
 from . import beam
 from ._mesh import hermite_locate, hermite_points
-from .interface import FixedRows, OutsideStructure
+from .interface import FixedRows, OutsideStructure, Part
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,6 +46,8 @@ class RigidCatenaryModel:
     support_dofs: np.ndarray  # dynamic DOF of each support's w, -1 where constrained
     fixed_rows: FixedRows
 
+    bars = 1  # one bar: a point is under at most one contact surface
+
     @property
     def n_dofs(self) -> int:
         return self.mass.shape[0]
@@ -54,6 +57,14 @@ class RigidCatenaryModel:
         return float(self.nodes[0]), float(self.nodes[-1])
 
     @property
+    def parts(self) -> list[Part]:
+        return [Part(0, self, *self.extent)]
+
+    def section_index(self, x: np.ndarray, bar: int = 0) -> np.ndarray:
+        """The section (always 0) whose bar ``bar`` is over each x."""
+        return np.zeros(np.shape(x), dtype=np.int64)
+
+    @property
     def length(self) -> float:
         return float(self.nodes[-1] - self.nodes[0])
 
@@ -61,8 +72,9 @@ class RigidCatenaryModel:
         return {"type": "rigid", "length_m": self.length, "span_m": self.params.span,
                 "n_spans": self.params.n_spans, "elements": len(self.nodes) - 1, "dofs": self.n_dofs}
 
-    def locate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Dynamic DOFs (..., 4) and Hermite weights (..., 4) at positions ``x`` (m).
+    def locate(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Dynamic DOFs (..., 4) and Hermite weights (..., 4) at positions ``x`` (m) (``bar``:
+        0 or None, the one bar).
 
         The displacement at x is ``(weights * u[dofs]).sum(-1)``; the same weights spread a
         point force onto the DOFs. Constrained DOFs get index 0 and weight 0.
@@ -116,7 +128,7 @@ class RigidCatenaryModel:
         """Height of the contact surface at rest: static profile plus irregularities, m."""
         return self.geometry(x)[2]
 
-    def geometry(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def geometry(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``locate(x)`` and ``surface_height(x)`` at once, locating each point once."""
         dofs, weights, static = self._points(x)
         return dofs, weights, static + self.irregularity(x)
@@ -131,15 +143,21 @@ class RigidCatenaryModel:
         return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height.reshape(x.shape)
 
 
-# keys that set only heights (of the supports, or of the contact surface): lines that differ in
-# these alone (a Monte Carlo over installation tolerances) share their matrices and statics
-HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear", "end_ramps"}
 _STRUCTURES: dict[str, _Structure] = {}
 STRUCTURE_MEMORY = 2
 
 
-def build(params) -> RigidCatenaryModel:
-    """Assemble the rigid catenary of a case."""
+def build(params):
+    """Assemble the rigid catenary of a case: one bar, or a line of anchor sections."""
+    if params.sections is None:
+        return build_bar(params)
+    from .line import build_line
+
+    return build_line(params, build_bar)
+
+
+def build_bar(params) -> RigidCatenaryModel:
+    """Assemble one rigid bar from x = 0 (``params`` without sections)."""
     key = params.model_dump_json(exclude=HEIGHT_KEYS)
     structure = _STRUCTURES.pop(key, None) or _structure(params)
     while len(_STRUCTURES) >= STRUCTURE_MEMORY:
@@ -240,19 +258,24 @@ def _point_masses(params) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _joint_positions(joint, length: float) -> np.ndarray:
-    if joint.every is None:
-        return np.array([joint.offset])
-    return np.arange(joint.offset, length * (1 + 1e-12), joint.every)
+    return np.array(joint.positions(length))
 
 
 def _element_bending_stiffness(params, nodes: np.ndarray) -> np.ndarray:
     """EI of every element (N·m²): the bar's, times each joint's factor on the elements whose
-    middle lies in the joint's stretch."""
+    middle lies in the joint's stretch; for a hinge, k_θ times the stretch's resolved length."""
     middle = 0.5 * (nodes[1:] + nodes[:-1])
+    lengths = np.diff(nodes)
     bending = np.full(len(middle), params.bending_stiffness)
     for joint in params.joints:
-        _, offset = _nearest_joint(joint, middle, len(_joint_positions(joint, params.length)))
-        bending[np.abs(offset) < 0.5 * joint.length] *= joint.stiffness_factor
+        count = len(_joint_positions(joint, params.length))
+        index, offset = _nearest_joint(joint, middle, count)
+        inside = np.abs(offset) < 0.5 * joint.length
+        if joint.rotational_stiffness is None:
+            bending[inside] *= joint.stiffness_factor
+        else:
+            stretch = np.bincount(index[inside], lengths[inside], minlength=count)  # m, per joint
+            bending[inside] = joint.rotational_stiffness * stretch[index[inside]]
     return bending
 
 

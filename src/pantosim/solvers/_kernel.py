@@ -67,6 +67,8 @@ class Rows(NamedTuple):
     weights: np.ndarray  # (n, R, 4)
     surface: np.ndarray  # (n, R) m
     self_residual: np.ndarray  # (n, R) N_rᵀ G N_r: the left-out modes' flexibility at each row, m/N
+    mode_lo: np.ndarray  # (n, R) int: the row's shapes are zero outside modes mode_lo .. mode_hi − 1
+    mode_hi: np.ndarray  # (n, R) int (a line of sections: the modes of the section under the row)
 
 
 class Loads(NamedTuple):
@@ -140,15 +142,20 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev):
-    """out[row] = the mode shapes at point ``point`` of step ``i``. Returns Σ φ·free, Σ φ²/s
-    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass)."""
+def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi):
+    """out[row] = the mode shapes at point ``point`` of step ``i``, known to be zero outside
+    modes lo .. hi − 1. Returns Σ φ·free, Σ φ²/s and, if prev ≥ 0, Σ φ·out[prev]/s (the
+    coupling to the row before, in the same pass)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
     dot = 0.0
     self_ = 0.0
     cross = 0.0
-    for j in range(out.shape[1]):  # prev is loop-invariant: LLVM unswitches the branch
+    for j in range(lo):
+        out[row, j] = 0.0
+    for j in range(hi, out.shape[1]):
+        out[row, j] = 0.0
+    for j in range(lo, hi):  # prev is loop-invariant: LLVM unswitches the branch
         shape = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
         out[row, j] = shape
         dot += shape * free[j]
@@ -202,7 +209,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     active set that did not settle)."""
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
-    collector, stiffness, rdofs, rweights, surface, rself = rows
+    collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response = loads
     probe_rows_t, probe_res, support_rows_t, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
@@ -233,7 +240,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for j in range(m):
                 fnew[j] = 0.0
             for f in range(n_f):
-                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1)
+                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, 0, m)
                 value = fvalues[i, f]
                 for j in range(m):
                     fnew[j] += value * shapes[n_r + f, j]
@@ -255,7 +262,8 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
         for r in range(n_r):
-            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1)
+            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_lo[i, r],
+                                           mode_hi[i, r])
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
@@ -268,7 +276,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
                 total = 0.0
-                for j in range(m):
+                for j in range(max(mode_lo[i, r], mode_lo[i, s]), min(mode_hi[i, r], mode_hi[i, s])):
                     total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
@@ -294,8 +302,9 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         # correct; update velocities and accelerations, and predict the next step in one pass
         for r in range(2, n_r):
             c = mult[r]
-            for j in range(m):
-                free[j] -= inv_s[j] * shapes[r, j] * c
+            if c != 0.0:
+                for j in range(mode_lo[i, r], mode_hi[i, r]):
+                    free[j] -= inv_s[j] * shapes[r, j] * c
         c0 = mult[0] if n_r > 0 else 0.0
         c1 = mult[1] if n_r > 1 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,

@@ -10,12 +10,22 @@ band (``modes.residual_band``) and at probes and supports, so the quasi-static r
 exact at any cut-off. The static gravity profile and the irregularities enter through the
 contact-surface height exactly as in the direct solver, and the first step is the modal
 model's own static equilibrium, so a truncated model starts without a transient.
+
+A catenary of several mechanically independent parts (a line of anchor sections) is kept in
+modes per part, computed once per distinct part (and cached). Only the parts near the train
+are stepped: a part joins when the foremost contact point reaches it (it was at rest, exactly)
+and leaves SECTION_LINGER_S after the rearmost has passed it, its supports' maxima final (a
+part with a probe or fixed rows is stepped throughout). The kernel then runs on the live parts
+stacked, each row's mode loop restricted to its own part's modes, so a step costs the same on a
+line of any length.
 """
 
 from __future__ import annotations
 
 import copy
 import time
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -28,6 +38,74 @@ from . import _kernel
 from .history import ChunkOutputs
 
 NAME = "modal"
+SECTION_LINGER_S = 0.2  # s a part is stepped on after the train has left it (its free decay)
+GROUP_MEMORY = 4  # stacked groups of live parts kept ready
+
+
+class _PartModel(NamedTuple):
+    """One part in modes: shapes (n_k, m_k), ω², modal damping, residual band, and the modes
+    and residual flexibility at its free supports."""
+
+    freqs: np.ndarray
+    phi: np.ndarray
+    omega2: np.ndarray
+    cmod: np.ndarray
+    band: np.ndarray
+    free_supports: np.ndarray  # indices, among the part's supports, of those not held
+    support_rows_t: np.ndarray  # (m_k, S_k)
+    support_res: np.ndarray  # (n_k, S_k)
+
+
+def _part_model(model, cutoff: float) -> _PartModel:
+    freqs, phi = catenary_modes(model, cutoff_hz=cutoff)
+    if len(freqs) == 0:
+        lowest = catenary_modes(model, count=1)[0][0]
+        raise CaseError(f"no catenary mode lies below {cutoff} Hz (the first is at {lowest:.4g} Hz); "
+                        "raise the cut-off", key="run.mode_cutoff_hz")
+    phi = np.ascontiguousarray(phi)
+    supports = model.support_dofs
+    free = np.flatnonzero(supports >= 0)
+    key = fingerprint(model.stiffness, model.mass, model.damping, supports)
+    band, support_res, cmod = cached(("modal model", key, cutoff), lambda: _modal_model(model, freqs, phi, free))
+    return _PartModel(freqs, phi, (2 * np.pi * freqs) ** 2, cmod, band, free,
+                      np.ascontiguousarray(phi[supports[free]].T), support_res)
+
+
+@dataclass(eq=False)
+class _Group:
+    """The live parts stacked for the kernel: block-diagonal shapes, and where each part's DOFs,
+    modes and supports sit in the stack."""
+
+    parts: tuple[int, ...]
+    dof_shift: np.ndarray  # (P,) stacked DOF − catenary DOF for each part in the group
+    mode_start: np.ndarray  # (P,) first stacked mode of each part (−1: not in the group)
+    mode_stop: np.ndarray
+    phi: np.ndarray
+    omega2: np.ndarray
+    cmod: np.ndarray
+    band: np.ndarray
+    fixed: _kernel.Fixed
+    operators: dict  # "dynamic" and "static" kernel operators, made on first use
+    work: _kernel.Work | None = None
+
+
+class _PartState(NamedTuple):
+    eta: np.ndarray
+    deta: np.ndarray
+    ddeta: np.ndarray
+    fprev: np.ndarray
+    support_max: np.ndarray
+
+
+class ModalState(NamedTuple):
+    """The modal solver's state: every part's modal coordinates and the pantographs'."""
+
+    parts: list
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    qload_prev: np.ndarray
+    active: np.ndarray
 
 
 class Stepper:
@@ -38,41 +116,112 @@ class Stepper:
         self.system, self.integrator = system, integrator
         catenary = system.catenary
         cutoff = system.case.run.mode_cutoff_hz
-        freqs, phi = catenary_modes(catenary, cutoff_hz=cutoff)
-        if len(freqs) == 0:
-            lowest = catenary_modes(catenary, count=1)[0][0]
-            raise CaseError(f"no catenary mode lies below {cutoff} Hz (the first is at {lowest:.4g} Hz); "
-                            "raise the cut-off", key="run.mode_cutoff_hz")
-        phi = np.ascontiguousarray(phi)
-        supports = catenary.support_dofs
-        self._free_supports = np.flatnonzero(supports >= 0)
-        key = fingerprint(catenary.stiffness, catenary.mass, catenary.damping, supports)
-        band, support_res, cmod = cached(("modal model", key, cutoff),
-                                         lambda: _modal_model(catenary, freqs, phi, self._free_supports))
-        probe_res, = cached(("probe residual", key, cutoff, tuple(system.probe_x)),
-                            lambda: (_probe_residual(system, freqs, phi),))
-        omega2 = (2 * np.pi * freqs) ** 2
-        self._phi, self._omega2, self._cmod, self._band = phi, omega2, cmod, band
-        probe_rows = _mode_rows(phi, system.probe_dofs, system.probe_weights)
-        self._fixed = _kernel.Fixed(np.ascontiguousarray(probe_rows.T), probe_res,
-                                    np.ascontiguousarray(phi[supports[self._free_supports]].T), support_res)
-        m, n_r = len(freqs), system.rows.count
+        self._parts = catenary.parts
+        models: dict[str, _PartModel] = {}  # distinct parts are modelled once
+        self._models = []
+        for part in self._parts:
+            key = fingerprint(part.model.stiffness, part.model.mass, part.model.damping, part.model.support_dofs)
+            if key not in models:
+                models[key] = _part_model(part.model, cutoff)
+            self._models.append(models[key])
+        self._offsets = np.array([part.dof_offset for part in self._parts] + [catenary.n_dofs], dtype=np.int64)
+        self._starts = np.array([part.start for part in self._parts])
+        self._ends = np.array([part.end for part in self._parts])
+        self._probe_part = self._part_of_points(system.probe_dofs, system.probe_weights)
+        self._probe_res = [self._probe_residual(k) for k in range(len(self._parts))]
+        self._always = np.zeros(len(self._parts), dtype=bool)  # parts with probes or fixed rows
+        self._always[self._probe_part[self._probe_part >= 0]] = True
+        fixed = catenary.fixed_rows
+        if fixed.count:
+            self._always[self._part_of_points(fixed.dofs, fixed.weights)] = True
+        rows = system.rows
+        offsets = np.concatenate([rows.offset[:rows.moving], [p.offset for p in system.moving_forces]])
+        self._reach = (float(offsets.min()), float(offsets.max())) if len(offsets) else (0.0, 0.0)
+        self._groups: dict[tuple, _Group] = {}
         self._state = self._fresh_state()
-        self._work = _kernel.allocate_work(m, system.chain_dofs, n_r, len(system.moving_forces),
-                                           len(self._free_supports), len(system.probe_x))
-        self._dynamic = self._operators(integrator.mass_factor, integrator.velocity_factor,
-                                        integrator.damping_factor, integrator.stiffness_factor)
-        self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff), "highest_mode_hz": float(freqs[-1]),
-                     "residual_band_dofs": int(band.shape[1] // 2),
+        m = sum(len(model.freqs) for model in self._models)
+        self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff),
+                     "highest_mode_hz": float(max(model.freqs[-1] for model in self._models)),
+                     "residual_band_dofs": int(max(model.band.shape[1] for model in self._models) // 2),
+                     "distinct_parts": len(models), "parts_live_max": 0,
                      "modal_setup_s": time.perf_counter() - started, "loop_time_s": 0.0}
 
-    def _operators(self, a0: float, a1: float, damping_factor: float, weight: float):
-        """Kernel coefficients, modal effective inverse and pantograph operators for a step with
-        effective matrix a0·M + damping_factor·C + weight·K (a0 = 0, weight = 1: statics)."""
+    # ------------------------------------------------------------------ parts and groups
+    def _part_of_points(self, dofs: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """The part each point (..., 4) lies on, from its largest DOF (held DOFs read 0); −1
+        for a point with no weight on any dynamic DOF (absent, or at a held node)."""
+        part = np.searchsorted(self._offsets, dofs.max(axis=-1), side="right") - 1
+        return np.where((weights != 0).any(axis=-1), part, -1)
+
+    def _probe_residual(self, k: int) -> np.ndarray:
+        """(n_k, Q): the left-out modes' deflection of part k under a unit load at each probe on it."""
+        s, model, part = self.system, self._models[k], self._parts[k]
+        loads = np.zeros((len(s.probe_x), part.model.n_dofs))
+        for q in np.flatnonzero(self._probe_part == k):
+            np.add.at(loads[q], s.probe_dofs[q] - part.dof_offset, s.probe_weights[q])
+        return np.ascontiguousarray(residual_columns(part.model, model.freqs, model.phi, loads).T)
+
+    def _group(self, parts: tuple[int, ...]) -> _Group:
+        group = self._groups.pop(parts, None) or self._stack(parts)
+        while len(self._groups) >= GROUP_MEMORY:
+            self._groups.pop(next(iter(self._groups)))
+        self._groups[parts] = group
+        return group
+
+    def _stack(self, parts: tuple[int, ...]) -> _Group:
+        models = [self._models[k] for k in parts]
+        sizes = [self._parts[k].model.n_dofs for k in parts]
+        counts = [len(model.freqs) for model in models]
+        n, m = sum(sizes), sum(counts)
+        supports = [len(model.free_supports) for model in models]
+        half = max(model.band.shape[1] // 2 for model in models)
+        phi, band = np.zeros((n, m)), np.zeros((n, 2 * half + 1))
+        support_rows_t, support_res = np.zeros((m, sum(supports))), np.zeros((n, sum(supports)))
+        n_q = len(self.system.probe_x)
+        probe_rows_t, probe_res = np.zeros((m, n_q)), np.zeros((n, n_q))
+        shift = np.zeros(len(self._parts), dtype=np.int64)
+        start, stop = np.full(len(self._parts), -1, dtype=np.int64), np.full(len(self._parts), -1, dtype=np.int64)
+        d = j = c = 0
+        for k, model, size, count, n_s in zip(parts, models, sizes, counts, supports):
+            dofs, modes = slice(d, d + size), slice(j, j + count)
+            phi[dofs, modes] = model.phi
+            h = model.band.shape[1] // 2
+            band[dofs, half - h:half + h + 1] = model.band
+            support_rows_t[modes, c:c + n_s] = model.support_rows_t
+            support_res[dofs, c:c + n_s] = model.support_res
+            probe_res[dofs] = self._probe_res[k]
+            shift[k], start[k], stop[k] = d - self._parts[k].dof_offset, j, j + count
+            d, j, c = d + size, j + count, c + n_s
+        on = np.flatnonzero(np.isin(self._probe_part, parts))
+        if len(on):
+            s = self.system
+            probe_rows_t[:, on] = _mode_rows(phi, s.probe_dofs[on] + shift[self._probe_part[on], None],
+                                             s.probe_weights[on]).T
+        fixed = _kernel.Fixed(probe_rows_t, probe_res, support_rows_t, support_res)
+        return _Group(parts, shift, start, stop, phi, np.concatenate([model.omega2 for model in models]),
+                      np.concatenate([model.cmod for model in models]), band, fixed, {})
+
+    def _live(self, chunk: Chunk) -> np.ndarray:
+        """(n, P) bool: the parts stepped at each step of the chunk."""
+        rear = chunk.train_x + self._reach[0] - chunk.speed * SECTION_LINGER_S
+        front = chunk.train_x + self._reach[1]
+        return ((self._starts[None, :] <= front[:, None]) & (self._ends[None, :] >= rear[:, None])) | self._always
+
+    def _operators(self, group: _Group, kind: str):
+        """Kernel coefficients, modal effective inverse and pantograph operators of a group for
+        a dynamic step, or for the static one (a0 = 0, weight = 1, no damping)."""
+        if kind not in group.operators:
+            it = self.integrator
+            factors = ((it.mass_factor, it.velocity_factor, it.damping_factor, it.stiffness_factor)
+                       if kind == "dynamic" else (0.0, 0.0, 0.0, 1.0))
+            group.operators[kind] = self._make_operators(group, *factors)
+        return group.operators[kind]
+
+    def _make_operators(self, group: _Group, a0: float, a1: float, damping_factor: float, weight: float):
         s = self.system
         it = self.integrator
         coef = _kernel.Coefficients(it.dt, it.alpha, it.beta, it.gamma, a0, a1, weight, s.support_every)
-        inv_s = 1.0 / (a0 + damping_factor * self._cmod + weight * self._omega2)
+        inv_s = 1.0 / (a0 + damping_factor * group.cmod + weight * group.omega2)
         mp, cp, kp = s.chain_mass, s.chain_damping, s.chain_stiffness
         inv_sp = np.linalg.inv(a0 * mp + damping_factor * cp + weight * kp) if len(mp) else np.zeros((0, 0))
         # Newmark predictor and right-hand side of the pantographs folded into three matrices
@@ -81,65 +230,137 @@ class Stepper:
         tq = inv_sp @ (e + it.alpha * kp)
         tv = inv_sp @ (it.dt * e - (weight - it.alpha) * cp)
         ta = inv_sp @ (c_u * e - weight * c_v * cp)
-        modes = _kernel.Modes(self._phi, inv_s, self._omega2, self._cmod, self._band)
+        modes = _kernel.Modes(group.phi, inv_s, group.omega2, group.cmod, group.band)
         return coef, modes, _kernel.Chain(inv_sp, tq, tv, ta)
 
-    def _fresh_state(self) -> _kernel.State:
-        m, d = len(self._omega2), self.system.chain_dofs
-        return _kernel.State(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(d), np.zeros(d), np.zeros(d),
-                             np.zeros(m), np.zeros(d), np.ones(self.system.rows.count, dtype=np.bool_),
-                             np.full(len(self._free_supports), -np.inf))
+    # ------------------------------------------------------------------ state
+    def _fresh_state(self) -> ModalState:
+        d = self.system.chain_dofs
+        parts = [_PartState(*(np.zeros(len(model.freqs)) for _ in range(4)),
+                            np.full(len(model.free_supports), -np.inf)) for model in self._models]
+        return ModalState(parts, np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d),
+                          np.ones(self.system.rows.count, dtype=np.bool_))
+
+    def _kernel_state(self, group: _Group) -> _kernel.State:
+        parts = [self._state.parts[k] for k in group.parts]
+        st = self._state
+
+        def joined(name):
+            return np.concatenate([getattr(part, name) for part in parts])
+
+        return _kernel.State(joined("eta"), joined("deta"), joined("ddeta"), st.q, st.dq, st.ddq, joined("fprev"),
+                             st.qload_prev, st.active, joined("support_max"))
+
+    def _keep_state(self, group: _Group, state: _kernel.State) -> None:
+        j = c = 0
+        for k in group.parts:
+            part = self._state.parts[k]
+            count, n_s = len(part.eta), len(part.support_max)
+            for mine, theirs in zip(part[:4], (state.eta, state.deta, state.ddeta, state.fprev)):
+                mine[...] = theirs[j:j + count]
+            part.support_max[...] = state.support_max[c:c + n_s]
+            j, c = j + count, c + n_s
 
     @property
     def support_max(self) -> np.ndarray:
         out = np.where(self.system.catenary.support_dofs >= 0, -np.inf, 0.0)
-        out[self._free_supports] = self._state.support_max
+        first = 0
+        for part, model, state in zip(self._parts, self._models, self._state.parts):
+            out[first + model.free_supports] = state.support_max
+            first += len(part.model.support_x)
         return out
 
+    # ------------------------------------------------------------------ statics
     def static_rise(self, dofs, weights, forces) -> np.ndarray:
-        """The modal model's static rise at points (S, N, 4) under forces (S, N), m."""
-        shapes = _mode_rows(self._phi, dofs, weights)
-        modal_load = np.einsum("snj,sn->sj", shapes, forces) / self._omega2
-        modal = np.einsum("snj,sj->sn", shapes, modal_load)
-        residual = np.empty((*forces.shape, forces.shape[1]))
-        _kernel.residual_matrix(self._band, np.ascontiguousarray(dofs), np.ascontiguousarray(weights), residual)
-        return modal + np.einsum("snk,sk->sn", residual, forces)
+        """The modal model's static rise at points (S, N, 4) under forces (S, N), m: each part's
+        modes and residual flexibility, under the forces on that part."""
+        rise = np.zeros(forces.shape)
+        point_part = self._part_of_points(dofs, weights)
+        for k in np.unique(point_part[point_part >= 0]):
+            model, on = self._models[k], point_part == k
+            local = np.where(on[..., None], dofs - self._parts[k].dof_offset, 0)
+            w = np.where(on[..., None], weights, 0.0)
+            shapes = _mode_rows(model.phi, local, w)
+            modal_load = np.einsum("snj,sn->sj", shapes, forces) / model.omega2
+            residual = np.empty((*forces.shape, forces.shape[1]))
+            _kernel.residual_matrix(model.band, np.ascontiguousarray(local), np.ascontiguousarray(w), residual)
+            rise += np.einsum("snj,sj->sn", shapes, modal_load) + np.einsum("snk,sk->sn", residual, forces)
+        return rise
 
+    # ------------------------------------------------------------------ stepping
     def start(self, chunk: Chunk) -> ChunkOutputs:
         """Step 0: the static equilibrium, a step with no inertia or damping and S = K."""
         self.set_state(self._fresh_state())
-        return self._run(chunk, self._operators(0.0, 0.0, 0.0, 1.0), timed=False)
+        return self._run(chunk, "static", timed=False)
 
     def advance(self, chunk: Chunk) -> ChunkOutputs:
-        return self._run(chunk, self._dynamic, timed=True)
+        return self._run(chunk, "dynamic", timed=True)
 
-    def _run(self, chunk: Chunk, operators, *, timed: bool) -> ChunkOutputs:
-        coef, modes, chain = operators
+    def _run(self, chunk: Chunk, kind: str, *, timed: bool) -> ChunkOutputs:
+        """The chunk in segments of constant live parts."""
+        live = self._live(chunk)
+        cuts = [0, *(np.flatnonzero((live[1:] != live[:-1]).any(axis=1)) + 1), chunk.size]
+        outputs = []
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            parts = tuple(int(k) for k in np.flatnonzero(live[a]))
+            self.info["parts_live_max"] = max(self.info["parts_live_max"], len(parts))
+            outputs.append(self._run_group(chunk if len(cuts) == 2 else chunk.steps(a, b), self._group(parts),
+                                           kind, timed))
+        if len(outputs) == 1:
+            return outputs[0]
+        return ChunkOutputs(*(np.concatenate(arrays) for arrays in zip(*outputs)))
+
+    def _run_group(self, chunk: Chunk, group: _Group, kind: str, timed: bool) -> ChunkOutputs:
+        coef, modes, chain = self._operators(group, kind)
         s = self.system
-        out = ChunkOutputs.allocate(chunk.size, s.rows.count, len(s.moving_forces), len(s.probe_x))
+        n_r = s.rows.count
+        if group.work is None:
+            group.work = _kernel.allocate_work(len(group.omega2), s.chain_dofs, n_r, len(s.moving_forces),
+                                               group.fixed.support_residual.shape[1], len(s.probe_x))
+        out = ChunkOutputs.allocate(chunk.size, n_r, len(s.moving_forces), len(s.probe_x))
+        row_dofs, lo, hi = self._in_group(group, chunk.row_dofs, chunk.row_weights)
+        force_dofs, _, _ = self._in_group(group, chunk.force_dofs, chunk.force_weights)
         self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
-        _kernel.residual_diagonal(self._band, chunk.row_dofs, chunk.row_weights, self_residual)
-        rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, chunk.row_dofs, chunk.row_weights, chunk.row_surface,
-                            self_residual)
+        _kernel.residual_diagonal(group.band, row_dofs, chunk.row_weights, self_residual)
+        rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, row_dofs, chunk.row_weights, chunk.row_surface,
+                            self_residual, lo, hi)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
-        loads = _kernel.Loads(chunk.force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
+        loads = _kernel.Loads(force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
                               chunk.pantograph_load, response)
+        state = self._kernel_state(group)
         started = time.perf_counter()
-        failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, self._fixed, self._state, out,
-                                   self._work)
+        failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, group.fixed, state, out, group.work)
         if timed:
             self.info["loop_time_s"] += time.perf_counter() - started
+        self._keep_state(group, state)
         if failed >= 0:
             raise SimulationDiverged(float(chunk.time[failed]), float(chunk.train_x[failed]),
                                      "non-finite or runaway contact gap in the modal solver")
         return out
 
-    def get_state(self) -> _kernel.State:
+    def _in_group(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
+        """Points' DOFs renumbered into the group's stack, and each point's mode range there."""
+        part = self._part_of_points(dofs, weights)
+        if len(self._parts) == 1:
+            m = len(group.omega2)
+            return dofs, np.where(part >= 0, 0, 0), np.where(part >= 0, m, 0)
+        if (group.mode_start[part[part >= 0]] < 0).any():
+            raise RuntimeError("a contact point lies on a part that is not being stepped")  # a bug, not an input
+        shift = group.dof_shift[np.searchsorted(self._offsets, dofs, side="right") - 1]
+        stacked = np.where(weights != 0, dofs + shift, 0)
+        lo = np.where(part >= 0, group.mode_start[part], 0)
+        hi = np.where(part >= 0, group.mode_stop[part], 0)
+        return np.ascontiguousarray(stacked), lo, hi
+
+    def get_state(self) -> ModalState:
         return copy.deepcopy(self._state)
 
-    def set_state(self, state: _kernel.State) -> None:
-        for mine, theirs in zip(self._state, state):
-            mine[...] = theirs
+    def set_state(self, state: ModalState) -> None:
+        for mine, theirs in zip(self._state.parts, state.parts):
+            for a, b in zip(mine, theirs):
+                a[...] = b
+        for a, b in zip(self._state[1:], state[1:]):
+            a[...] = b
 
 
 def _modal_model(catenary, freqs, phi, free_supports):
@@ -149,13 +370,6 @@ def _modal_model(catenary, freqs, phi, free_supports):
     unit[np.arange(len(free_supports)), catenary.support_dofs[free_supports]] = 1.0
     return (residual_band(catenary, freqs, phi), np.ascontiguousarray(residual_columns(catenary, freqs, phi, unit).T),
             np.einsum("ij,ij->j", phi, catenary.damping @ phi))
-
-
-def _probe_residual(system, freqs, phi):
-    loads = np.zeros((len(system.probe_x), system.catenary.n_dofs))
-    for r in range(len(system.probe_x)):
-        np.add.at(loads[r], system.probe_dofs[r], system.probe_weights[r])
-    return np.ascontiguousarray(residual_columns(system.catenary, freqs, phi, loads).T)
 
 
 def _mode_rows(phi, dofs, weights) -> np.ndarray:
