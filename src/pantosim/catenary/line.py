@@ -88,12 +88,15 @@ class Line:
         return index
 
     def _on_line(self, x) -> np.ndarray:
+        """``x`` as floats, clipped onto the line within rounding (as a bar's mesh takes its
+        ends); positions farther off raise OutsideStructure."""
         x = np.asarray(x, dtype=float)
         x0, x1 = self.extent
-        outside = ~((x >= x0) & (x <= x1))
+        tol = 1e-9 * (x1 - x0)
+        outside = ~((x >= x0 - tol) & (x <= x1 + tol))
         if outside.any():
             raise OutsideStructure(f"x = {x[outside].flat[0]:g} m lies off the line [{x0:g}, {x1:g}] m")
-        return x
+        return np.clip(x, x0, x1)
 
     def _gather(self, x: np.ndarray, index: np.ndarray, method: str, fill: float) -> np.ndarray:
         """A per-point quantity of the sections in ``index`` (``fill`` where −1)."""
