@@ -199,3 +199,16 @@ def test_the_simulator_steps_only_sections_near_the_train():
     assert sim._stepper.info["distinct_parts"] == 1  # eight identical bars, modelled once
     assert sim._stepper.info["parts_live_max"] == 2
     assert sim.result().summary["pantographs"][0]["mean"] == pytest.approx(F0, rel=0.02)
+
+
+def test_auto_picks_modal_per_section_and_direct_for_one_long_bar():
+    from pantosim.estimate import AUTO_MAX_MODES, chosen_solver
+
+    run = {"speed_kmh": 160.0, "end": 100.0}
+    long_bar = make_case(bar(n_spans=500), PANTOGRAPH, run)  # 4 km in one piece
+    assert long_bar.catenary.size(150.0)["section_modes"] > AUTO_MAX_MODES
+    assert chosen_solver(long_bar) == "direct"
+    assert chosen_solver(long_bar, "modal") == "modal"  # asked for, it is what runs
+    sections = make_case(bar(n_spans=32, sections=[{"start": 248.0 * k} for k in range(17)]), PANTOGRAPH, run)
+    assert chosen_solver(sections) == "modal"  # the same 4 km in 17 sections
+    assert chosen_solver(make_case(bar(n_spans=30), PANTOGRAPH, {"speed_kmh": 160.0})) == "modal"

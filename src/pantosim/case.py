@@ -126,8 +126,8 @@ class EndRamp(_Strict):
     by ``rise`` at the tip. No published figures exist; the defaults are this project's
     assumption (see README)."""
 
-    length: PositiveFloat = 2.0  # m
-    rise: NonNegativeFloat = 0.03  # m
+    length: PositiveFloat = 6.0  # m
+    rise: NonNegativeFloat = 0.01  # m
 
 
 class Wear(_Strict):
@@ -271,14 +271,16 @@ class RigidCatenary(_BarKeys):
         and (an over-estimate of) the modes below ``cutoff_hz``: the bar's bending modes up to
         wavenumber (ω²ρA/EI)^¼, plus one per suspension. Over sections: the sums, and under
         ``distinct_modes`` the modes of the distinct bars only (the modal solver's memory),
-        under ``section_modes`` the most of any one bar."""
+        under ``section_modes`` (``_dofs``, ``_supports``) the most of any one bar."""
         if self.sections is not None:
             sizes = [bar.size(cutoff_hz) for bar in self.bars()]
             total = {key: sum(size[key] for size in sizes) for key in sizes[0]}
             distinct = {bar.model_dump_json(exclude=HEIGHT_KEYS): size for bar, size in zip(self.bars(), sizes)}
             total["distinct_modes"] = sum(size["modes"] for size in distinct.values())
             total["distinct_dofs"] = sum(size["dofs"] for size in distinct.values())
-            total["section_modes"] = max(size["modes"] for size in sizes)
+            for key in ("modes", "dofs", "supports"):
+                total[f"section_{key}"] = max(size[key] for size in sizes)
+            total["sections"] = len(sizes)
             return total
         per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
         masses = sum(1 if pm.every is None else capped(max(self.length - pm.offset, 0.0) / pm.every) + 1
@@ -287,7 +289,8 @@ class RigidCatenary(_BarKeys):
         dofs = 2 * (per_span * self.n_spans + 1)
         modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
         return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes,
-                "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes}
+                "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes, "section_dofs": dofs,
+                "section_supports": self.n_spans + 1, "sections": 1}
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
@@ -457,7 +460,7 @@ class Run(_Strict):
     speed_kmh: Speed | None = None  # constant speed, km/h
     speed_profile: list[tuple[FiniteFloat, Speed]] | None = None  # [[x m, km/h], ...]
     dt: PositiveFloat = 1e-4  # s
-    solver: Literal["direct", "modal"] = "modal"
+    solver: Literal["auto", "direct", "modal"] = "auto"  # auto: modal, unless one bar is too long for it
     integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
     hht_alpha: Annotated[FiniteFloat, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05
     start: FiniteFloat | None = None  # m, leading pantograph's x at the first step

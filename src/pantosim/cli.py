@@ -63,7 +63,7 @@ _set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VAL
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/<case name>).")
 @_set_option
-@click.option("--solver", type=click.Choice(["direct", "modal"]), default=None, help="Override run.solver.")
+@click.option("--solver", type=click.Choice(["auto", "direct", "modal"]), default=None, help="Override run.solver.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def run(case_file, out_dir, overrides, solver, quiet):
     """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics.

@@ -20,6 +20,7 @@ DEFAULT_MAX_STEPS = 5e7
 FLOAT = 8  # bytes
 FIXED_BYTES = 16 * 2**20  # Python objects, caches and buffers of any run, however small
 SOLVE_BLOCK = 6 * 256  # banded solves take 256 load columns at a time, with their work copies
+LIVE_SECTIONS = 3  # sections a modal run steps at once, at most, as budgeted (two pantographs, an overlap)
 
 
 @dataclass(frozen=True)
@@ -42,11 +43,31 @@ class Footprint:
         return f"{self.steps:,} steps, {self.dofs:,} DOFs, about {self.bytes / 1e9:.3g} GB"
 
 
+AUTO_MAX_MODES = 1500  # modes of one bar beyond which "auto" picks the direct solver
+
+
+def chosen_solver(case, solver: str | None = None) -> str:
+    """The solver that runs ``case``: ``solver`` or run.solver, with "auto" resolved. Auto is
+    the modal solver, unless one bar (one section, or the whole line given as one piece) needs
+    more than AUTO_MAX_MODES modes, or the modal model would not fit in memory where the direct
+    one would: the modal set-up grows as n·m in memory and n·m² in time for a bar of n DOFs and
+    m modes (both in proportion to its length), the direct solver's as n, at O(n) per step."""
+    solver = solver or case.run.solver
+    if solver != "auto":
+        return solver
+    if case.catenary.size(case.run.mode_cutoff_hz)["section_modes"] > AUTO_MAX_MODES:
+        return "direct"
+    max_bytes = limits()[1]
+    if footprint(case, "modal").bytes > max_bytes >= footprint(case, "direct").bytes:
+        return "direct"
+    return "modal"
+
+
 def footprint(case, solver: str | None = None) -> Footprint:
     """Steps and peak memory of running ``case`` with ``solver`` (default: the case's)."""
     from .simulator import CHUNK_STEPS
 
-    solver = solver or case.run.solver
+    solver = chosen_solver(case, solver)
     size = case.catenary.size(case.run.mode_cutoff_hz)
     steps = steps_until(case_trajectory(case), case.travel[1], case.run.dt)
     n, supports, probes = size["dofs"], size["supports"], len(case.run.probes)
@@ -58,25 +79,37 @@ def footprint(case, solver: str | None = None) -> Footprint:
     # sparse assembly: 16 entries per element and matrix, as COO (value, row, column) then CSR
     mesh = 3 * 16 * (n // 2) * 3
     if solver == "modal":
-        m = size["modes"]
-        eigen = 4 * n * n if n <= DENSE_LIMIT else 4 * n * m + 12 * n  # dense eigh, or Lanczos
-        band = min(BAND_ENTRIES, n * (2 * n - 1))  # the residual flexibility's band, at most its cap
-        mesh += max(eigen, 2 * n * m + band + SOLVE_BLOCK * n)
+        # per distinct bar: its modes and residual flexibility; then the live bars stacked (up to
+        # LIVE_SECTIONS of them, none extra for a single bar), at the peak of one bar's eigensolution
+        m, n_k, m_k, s_k = size["modes"], size["section_dofs"], size["section_modes"], size["section_supports"]
+        distinct = size["distinct_dofs"] / max(n_k, 1)  # distinct bars, counted as the largest
+        live = 0 if size["sections"] == 1 else LIVE_SECTIONS
+        eigen = 4 * n_k * n_k if n_k <= DENSE_LIMIT else 4 * n_k * m_k + 12 * n_k  # dense eigh, or Lanczos
+        band = min(BAND_ENTRIES, n_k * (2 * n_k - 1))  # the residual flexibility's band, at most its cap
+        kept = (distinct + live**2) * n_k * m_k + (distinct + live) * band
+        mesh += max(eigen, n_k * m_k + band + SOLVE_BLOCK * n_k) + kept
+        fixed = (distinct + live**2) * (2 * n_k + m_k) * s_k  # residual and modes at the supports
     else:
         m = 0
         mesh += 40 * n + SOLVE_BLOCK * n  # banded matrices and factors, static solves
-    # residual (modal) or response (direct) at the fixed points, and the modes there
-    fixed = 2 * n + m
+        fixed = 2 * n * supports  # the response at the supports
+    per_fixed_point = 2 * n + m  # residual (modal) or response (direct) at a probe, and its modes
     # histories: train position and speed, gap and collector per row, the wire under each moving
     # force, probes; joined once (2×), then the Result's per-pantograph variables and row forces
     per_step = 2 + 2 * rows + forces
     histories = steps * (2 * per_step + 6 * pantographs + rows + 2)
     histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step)  # a chunk's geometry, loads, outputs
+    output = case.output
+    if size["sections"] > 1 and output.histories == "full" and output.keeps("contact_force_by_section"):
+        by_section = 2 * pantographs * size["sections"] * (steps // output.decimate + 1)  # and its copy
+    else:
+        by_section = 0
     parts = {
-        "catenary.element_length": FLOAT * (mesh + fixed * supports),
+        "catenary.element_length": FLOAT * (mesh + fixed),
         "catenary.point_masses": FLOAT * 16 * 3 * size["point_masses"],
-        "run.probes": FLOAT * probes * (fixed + 3 * steps + 2 * CHUNK_STEPS),
+        "run.probes": FLOAT * probes * (per_fixed_point + 3 * steps + 2 * CHUNK_STEPS),
         "run.dt": FLOAT * histories,
+        "output.variables": FLOAT * by_section,
         # dense chain operators (mass, damping, stiffness, inverse, three Newmark folds) and the
         # contact rows' sensitivity and active-set tableaux
         "pantographs": FLOAT * (8 * sum(len(p.masses) for p in lumped) ** 2 + 3 * rows * (rows + 1)),

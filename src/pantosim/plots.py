@@ -185,3 +185,43 @@ def span_curves(case, out_dir: Path) -> dict[str, Path]:
 
 # figures that belong to a catenary type, drawn in every study report of that type: (title, draw(case, out))
 CATENARY_FIGURES = {"rigid": [("Analytical span curves (eqs. 7 and 8)", span_curves)]}
+
+
+def line_forces(dataset: xr.Dataset, zones: list[dict], out_dir: Path) -> dict[str, Path]:
+    """A run along a line of sections: the filtered contact force of each pantograph over x,
+    with the line's zones shaded (overlaps) or marked (joints and others)."""
+    fig, ax = plt.subplots(figsize=(10, 3.4), layout="constrained")
+    for name in dataset.pantograph.values:
+        ax.plot(dataset.position.sel(pantograph=name).values,
+                dataset.contact_force_filtered.sel(pantograph=name).values, lw=0.7, label=str(name))
+    for zone in zones:
+        shade = "C2" if zone["name"].startswith("overlap") else "C7"
+        ax.axvspan(zone["start"], zone["end"], color=shade, alpha=0.25 if shade == "C2" else 0.15, lw=0)
+    ax.set_xlabel("contact point x (m)")
+    ax.set_ylabel("contact force (N)")
+    ax.set_title("Contact force along the line (filtered); overlaps in green, expansion joints in grey", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return save(fig, out_dir, "line_forces")
+
+
+def overlap_forces(dataset: xr.Dataset, zone: dict, out_dir: Path, *, margin: float = 8.0) -> dict[str, Path]:
+    """Each pantograph's force on each bar (unfiltered), and the total, through one overlap."""
+    names = [str(name) for name in dataset.pantograph.values]
+    fig, axes = plt.subplots(1, len(names), figsize=(5.2 * len(names), 3.2), squeeze=False, sharey=True,
+                             layout="constrained")
+    for ax, name in zip(axes.flat, names):
+        x = dataset.position.sel(pantograph=name).values
+        near = (x >= zone["start"] - margin) & (x <= zone["end"] + margin)
+        by_section = dataset.contact_force_by_section.sel(pantograph=name).values
+        for index, start in enumerate(dataset.section.values):
+            if by_section[index, near].any():
+                ax.plot(x[near], by_section[index, near], lw=0.9, label=f"bar of section {index + 1} ({start:g} m)")
+        ax.plot(x[near], dataset.contact_force.sel(pantograph=name).values[near], "k", lw=0.6, label="total")
+        ax.axvspan(zone["start"], zone["end"], color="C2", alpha=0.15, lw=0)
+        ax.set_title(f"{name}: {zone['name']}", fontsize=9)
+        ax.set_xlabel("contact point x (m)")
+        ax.grid(alpha=0.3)
+    axes.flat[0].set_ylabel("contact force (N)")
+    axes.flat[0].legend(fontsize=7)
+    return save(fig, out_dir, "overlap_forces")

@@ -148,8 +148,8 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
             own = np.flatnonzero(rows.pantograph == lumped[panto.name])
             force[index] = row_force[:, own].sum(axis=1)
             head[index] = out.collector[:, own[0]]
-            surface = (out.collector[:, own] - out.gap[:, own]).reshape(n_steps, -1, system.catenary.bars)
-            wire[index] = surface.min(axis=2).mean(axis=1)  # per strip, the bar it is under (the lower)
+            surface = (out.collector[:, own] - out.gap[:, own]).reshape(n_steps, system.catenary.bars, -1)
+            wire[index] = surface.min(axis=1).mean(axis=1)  # per strip, the bar it is under (the lower)
         else:
             i = moving[panto.name]
             force[index] = panto.uplift.force(3.6 * speed)

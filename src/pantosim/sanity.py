@@ -22,7 +22,9 @@ WINDOW_CYCLES = 10  # filter periods the analysis window should hold at the leas
 
 def sanity(case, solver: str | None = None) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
     """(refusals, warnings) of running ``case`` with ``solver``: lists of (key, reason)."""
-    solver = solver or case.run.solver
+    from .estimate import chosen_solver
+
+    solver = chosen_solver(case, solver)
     run = case.run
     refuse, warn = [], []
 

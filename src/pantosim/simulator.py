@@ -24,7 +24,7 @@ from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
 from .case import Case
 from .errors import CaseError
-from .estimate import budget_problems
+from .estimate import budget_problems, chosen_solver
 from .integrators import from_case
 from .sanity import sanity
 from .solvers import get_solver
@@ -74,9 +74,9 @@ class Simulator:
                  progress: Callable[[int, int], None] | None = None):
         started = time.perf_counter()
         self.case = case
-        self.solver_name = solver or case.run.solver
+        self.solver_name = chosen_solver(case, solver)
         refusals, warnings = sanity(case, self.solver_name)
-        if self.solver_name != case.run.solver:  # the case's own solver was budgeted when it was validated
+        if self.solver_name != chosen_solver(case):  # the case's own solver was budgeted when it was validated
             refusals += budget_problems(case, self.solver_name)
         if refusals:
             raise CaseError.of(refusals)

@@ -26,7 +26,7 @@ SUPPORT_SAMPLE_S = 5e-4  # s, sampling interval of the support uplift (10 sample
 @dataclass(frozen=True, eq=False)
 class Rows:
     """Contact rows: the first ``moving`` move with the train (one per collector strip of a
-    lumped pantograph and bar slot of the catenary, strip-major), the rest are the catenary's
+    lumped pantograph and bar slot of the catenary, slot-major), the rest are the catenary's
     fixed unilateral elements."""
 
     names: list[str]
@@ -143,8 +143,8 @@ class System:
         bars = self.catenary.bars
         if bars == 1:
             return self.catenary.geometry(x, 0)
-        parts = [self.catenary.geometry(x[:, bar::bars], bar) for bar in range(bars)]  # rows are strip-major
-        return tuple(np.stack(arrays, axis=2).reshape(*x.shape, *arrays[0].shape[2:]) for arrays in zip(*parts))
+        parts = [self.catenary.geometry(x[:, self.rows.bar[:self.rows.moving] == bar], bar) for bar in range(bars)]
+        return tuple(np.concatenate(arrays, axis=1) for arrays in zip(*parts))  # rows are slot-major
 
     def _pantograph_load(self, time, speed_kmh, bases) -> np.ndarray:
         """(n, d): uplift F0(v) plus the car-body spring and dashpot on each lowest mass."""
@@ -169,8 +169,7 @@ def build_system(case: Case) -> System:
     lumped = [p for p in case.pantographs if p.model == "lumped"]
     moving = [p for p in case.pantographs if p.model == "force"]
     blocks_m, blocks_c, blocks_k, lowest = [], [], [], []
-    names, owner, collector, offset, stiffness, bars = [], [], [], [], [], []
-    slots = catenary.bars
+    strips = []  # (name, owner, collector DOF, offset, stiffness) of every collector strip
     d = 0
     for index, p in enumerate(lumped):
         m, c, k = panto.chain_matrices(p.masses, p.stiffnesses, p.dampings)
@@ -179,15 +178,16 @@ def build_system(case: Case) -> System:
         blocks_k.append(k)
         lowest.append(d + len(p.masses) - 1)
         for s, strip in enumerate(p.strips):
-            for bar in range(slots):
-                name = p.name if len(p.strips) == 1 else f"{p.name}/strip{s + 1}"
-                names.append(name if slots == 1 else f"{name}/slot{bar + 1}")
-                owner.append(index)
-                collector.append(d)
-                offset.append(p.offset + strip)
-                stiffness.append(case.contact.stiffness / len(p.strips))
-                bars.append(bar)
+            strips.append((p.name if len(p.strips) == 1 else f"{p.name}/strip{s + 1}", index, d, p.offset + strip,
+                           case.contact.stiffness / len(p.strips)))
         d += len(p.masses)
+    # one row per strip and bar slot, slot-major: off the overlaps a slot's rows are the only
+    # ones in contact, and they stay together at the front of the kernel's row loops
+    slots = catenary.bars
+    layout = [(bar, strip) for bar in range(slots) for strip in strips]
+    names = [name if slots == 1 else f"{name}/slot{bar + 1}" for bar, (name, *_) in layout]
+    owner, collector, offset, stiffness = ([strip[i] for _, strip in layout] for i in range(1, 5))
+    bars = [bar for bar, _ in layout]
     fixed = catenary.fixed_rows
     rows = Rows(names=names + list(fixed.names),
                 pantograph=np.array(owner + [-1] * fixed.count, dtype=np.int64),

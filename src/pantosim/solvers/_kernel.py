@@ -42,7 +42,8 @@ class Coefficients(NamedTuple):
 class Modes(NamedTuple):
     """The catenary in modes, and the static flexibility G of the modes left out."""
 
-    phi: np.ndarray  # (n_dofs, m) mass-normalised shapes
+    phi: np.ndarray  # (n_dofs, m_part) mass-normalised shapes of each DOF's own part: mode lo + k of
+    #                  the stack at DOF d is phi[d, k], lo .. hi − 1 being the modes of d's part
     inv_s: np.ndarray  # (m,) inverse of the diagonal effective stiffness
     omega2: np.ndarray  # (m,) ω², 1/s²
     cmod: np.ndarray  # (m,) modal damping, 1/s
@@ -81,6 +82,8 @@ class Loads(NamedTuple):
     surface: np.ndarray  # (n, F) m, contact-surface height at rest under each force
     pantograph: np.ndarray  # (n, d) N
     pantograph_response: np.ndarray  # (n, d) m: weight·inv_sp·pantograph, the loads' share of qfree
+    mode_lo: np.ndarray  # (n, F) int: the modes of the part under each force, as for rows
+    mode_hi: np.ndarray  # (n, F) int
 
 
 class Fixed(NamedTuple):
@@ -114,7 +117,9 @@ class Work(NamedTuple):
     vpred: np.ndarray
     free: np.ndarray
     fnew: np.ndarray
-    shapes: np.ndarray  # (max(1, R + F), m)
+    shapes: np.ndarray  # (max(1, R + F), m); row r is zero outside modes shape_lo[r] .. shape_hi[r] − 1
+    shape_lo: np.ndarray  # (R,) int
+    shape_hi: np.ndarray  # (R,) int
     qpred: np.ndarray
     qvpred: np.ndarray
     qfree: np.ndarray
@@ -135,6 +140,7 @@ class Work(NamedTuple):
 def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int) -> Work:
     r = n_rows
     return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
+                np.zeros(r, dtype=np.int64), np.zeros(r, dtype=np.int64),
                 np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
                 np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
                 np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, n_supports)),
@@ -143,20 +149,17 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi):
-    """out[row] = the mode shapes at point ``point`` of step ``i``, known to be zero outside
-    modes lo .. hi − 1. Returns Σ φ·free, Σ φ²/s and, if prev ≥ 0, Σ φ·out[prev]/s (the
-    coupling to the row before, in the same pass)."""
+    """out[row, lo:hi] = the mode shapes at point ``point`` of step ``i``, known to be zero
+    outside modes lo .. hi − 1 (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s
+    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
     dot = 0.0
     self_ = 0.0
     cross = 0.0
-    for j in range(lo):
-        out[row, j] = 0.0
-    for j in range(hi, out.shape[1]):
-        out[row, j] = 0.0
     for j in range(lo, hi):  # prev is loop-invariant: LLVM unswitches the branch
-        shape = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
+        k = j - lo
+        shape = w0 * phi[d0, k] + w1 * phi[d1, k] + w2 * phi[d2, k] + w3 * phi[d3, k]
         out[row, j] = shape
         dot += shape * free[j]
         scaled = shape * inv_s[j]
@@ -210,11 +213,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
-    fdofs, fweights, fvalues, fsurface, panto_load, panto_response = loads
+    fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_lo, force_hi = loads
     probe_rows_t, probe_res, support_rows_t, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
-    (upred, vpred, free, fnew, shapes, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
+    (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
      batch, batch_residual, batch_modal, probe_batch, probe_modal) = work
     dt, alpha, beta, gamma, a0, _, weight, every = coef
 
@@ -240,7 +243,10 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for j in range(m):
                 fnew[j] = 0.0
             for f in range(n_f):
-                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, 0, m)
+                for j in range(m):  # forces are few: clear the whole row rather than track its part
+                    shapes[n_r + f, j] = 0.0
+                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, force_lo[i, f],
+                           force_hi[i, f])
                 value = fvalues[i, f]
                 for j in range(m):
                     fnew[j] += value * shapes[n_r + f, j]
@@ -262,8 +268,12 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
         for r in range(n_r):
-            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_lo[i, r],
-                                           mode_hi[i, r])
+            lo, hi = mode_lo[i, r], mode_hi[i, r]
+            if lo != shape_lo[r] or hi != shape_hi[r]:  # onto another part (or none): clear the old modes
+                for j in range(shape_lo[r], shape_hi[r]):
+                    shapes[r, j] = 0.0
+                shape_lo[r], shape_hi[r] = lo, hi
+            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, lo, hi)
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
@@ -299,16 +309,23 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 if collector[r] >= 0:
                     qload_prev[collector[r]] -= force[r]
 
-        # correct; update velocities and accelerations, and predict the next step in one pass
-        for r in range(2, n_r):
-            c = mult[r]
-            if c != 0.0:
-                for j in range(mode_lo[i, r], mode_hi[i, r]):
-                    free[j] -= inv_s[j] * shapes[r, j] * c
-        c0 = mult[0] if n_r > 0 else 0.0
-        c1 = mult[1] if n_r > 1 else 0.0
+        # correct; update velocities and accelerations, and predict the next step in one pass:
+        # the first two rows in contact are folded into that pass, any others corrected before
+        row0 = row1 = -1
+        for r in range(n_r):
+            if mult[r] != 0.0:
+                if row0 < 0:
+                    row0 = r
+                elif row1 < 0:
+                    row1 = r
+                else:
+                    c = mult[r]
+                    for j in range(mode_lo[i, r], mode_hi[i, r]):
+                        free[j] -= inv_s[j] * shapes[r, j] * c
+        c0 = mult[row0] if row0 >= 0 else 0.0
+        c1 = mult[row1] if row1 >= 0 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
-                            shapes, c0, min(1, max(n_r, 1) - 1), c1, alpha != 0.0 or i == n - 1)
+                            shapes, max(row0, 0), c0, max(row1, 0), c1, alpha != 0.0 or i == n - 1)
         for k in range(d):
             total = qfree[k]
             for r in range(n_r):
@@ -388,15 +405,15 @@ def _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, f
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
-                        shapes, c0, row1, c1, keep):
-    """Correct ``free`` by the contact multipliers of shapes rows 0 and ``row1`` (c0, c1),
+                        shapes, row0, c0, row1, c1, keep):
+    """Correct ``free`` by the contact multipliers of shapes rows ``row0`` and ``row1`` (c0, c1),
     take it as the step's result (Newmark update of velocity and acceleration), then predict
     the next step as ``_predict`` does. Velocities and accelerations are stored only if
     ``keep`` (HHT, or the call's last step): the prediction alone carries them on."""
     dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
     for j in range(eta.shape[0]):  # alpha and keep are loop-invariant: LLVM unswitches the branches
-        new = free[j] - inv_s[j] * (c0 * shapes[0, j] + c1 * shapes[row1, j])
+        new = free[j] - inv_s[j] * (c0 * shapes[row0, j] + c1 * shapes[row1, j])
         acc = a0 * (new - upred[j])
         vel = vpred[j] + gamma * dt * acc
         if keep:

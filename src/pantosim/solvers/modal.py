@@ -169,34 +169,43 @@ class Stepper:
         return group
 
     def _stack(self, parts: tuple[int, ...]) -> _Group:
+        """The group of ``parts``: their shapes one part after another along the DOFs (each DOF
+        keeps its own part's modes, read from the part's first mode on), bands, and the modes
+        and residual flexibility at the supports and probes, block-diagonal."""
         models = [self._models[k] for k in parts]
         sizes = [self._parts[k].model.n_dofs for k in parts]
         counts = [len(model.freqs) for model in models]
         n, m = sum(sizes), sum(counts)
         supports = [len(model.free_supports) for model in models]
         half = max(model.band.shape[1] // 2 for model in models)
-        phi, band = np.zeros((n, m)), np.zeros((n, 2 * half + 1))
+        if len(parts) == 1:  # one part: its own arrays, no copy
+            phi, band = models[0].phi, models[0].band
+        else:
+            phi = np.zeros((n, max(counts)))
+            band = np.zeros((n, 2 * half + 1))
         support_rows_t, support_res = np.zeros((m, sum(supports))), np.zeros((n, sum(supports)))
-        n_q = len(self.system.probe_x)
+        s = self.system
+        n_q = len(s.probe_x)
         probe_rows_t, probe_res = np.zeros((m, n_q)), np.zeros((n, n_q))
         shift = np.zeros(len(self._parts), dtype=np.int64)
         start, stop = np.full(len(self._parts), -1, dtype=np.int64), np.full(len(self._parts), -1, dtype=np.int64)
         d = j = c = 0
         for k, model, size, count, n_s in zip(parts, models, sizes, counts, supports):
             dofs, modes = slice(d, d + size), slice(j, j + count)
-            phi[dofs, modes] = model.phi
-            h = model.band.shape[1] // 2
-            band[dofs, half - h:half + h + 1] = model.band
+            if len(parts) > 1:
+                phi[dofs, :count] = model.phi
+                h = model.band.shape[1] // 2
+                band[dofs, half - h:half + h + 1] = model.band
             support_rows_t[modes, c:c + n_s] = model.support_rows_t
             support_res[dofs, c:c + n_s] = model.support_res
             probe_res[dofs] = self._probe_res[k]
+            on = np.flatnonzero(self._probe_part == k)
+            if len(on):
+                local = s.probe_dofs[on] - self._parts[k].dof_offset
+                probe_rows_t[modes, on] = _mode_rows(model.phi, np.where(s.probe_weights[on] != 0, local, 0),
+                                                     s.probe_weights[on]).T
             shift[k], start[k], stop[k] = d - self._parts[k].dof_offset, j, j + count
             d, j, c = d + size, j + count, c + n_s
-        on = np.flatnonzero(np.isin(self._probe_part, parts))
-        if len(on):
-            s = self.system
-            probe_rows_t[:, on] = _mode_rows(phi, s.probe_dofs[on] + shift[self._probe_part[on], None],
-                                             s.probe_weights[on]).T
         fixed = _kernel.Fixed(probe_rows_t, probe_res, support_rows_t, support_res)
         return _Group(parts, shift, start, stop, phi, np.concatenate([model.omega2 for model in models]),
                       np.concatenate([model.cmod for model in models]), band, fixed, {})
@@ -319,14 +328,14 @@ class Stepper:
                                                group.fixed.support_residual.shape[1], len(s.probe_x))
         out = ChunkOutputs.allocate(chunk.size, n_r, len(s.moving_forces), len(s.probe_x))
         row_dofs, lo, hi = self._in_group(group, chunk.row_dofs, chunk.row_weights)
-        force_dofs, _, _ = self._in_group(group, chunk.force_dofs, chunk.force_weights)
+        force_dofs, force_lo, force_hi = self._in_group(group, chunk.force_dofs, chunk.force_weights)
         self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
         _kernel.residual_diagonal(group.band, row_dofs, chunk.row_weights, self_residual)
         rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, row_dofs, chunk.row_weights, chunk.row_surface,
                             self_residual, lo, hi)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         loads = _kernel.Loads(force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
-                              chunk.pantograph_load, response)
+                              chunk.pantograph_load, response, force_lo, force_hi)
         state = self._kernel_state(group)
         started = time.perf_counter()
         failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, group.fixed, state, out, group.work)
@@ -342,8 +351,7 @@ class Stepper:
         """Points' DOFs renumbered into the group's stack, and each point's mode range there."""
         part = self._part_of_points(dofs, weights)
         if len(self._parts) == 1:
-            m = len(group.omega2)
-            return dofs, np.where(part >= 0, 0, 0), np.where(part >= 0, m, 0)
+            return dofs, np.zeros(part.shape, dtype=np.int64), np.where(part >= 0, len(group.omega2), 0)
         if (group.mode_start[part[part >= 0]] < 0).any():
             raise RuntimeError("a contact point lies on a part that is not being stepped")  # a bug, not an input
         shift = group.dof_shift[np.searchsorted(self._offsets, dofs, side="right") - 1]
