@@ -5,11 +5,13 @@ span (starts every 248 m) with the default end ramps; two DSA380 pantographs 31 
 160 km/h, dt = 1e-4 s, modal solver, histories off. Lines of 1, 10 and 40 sections (40: 9.9 km)
 each run the same 200 m of travel, across an overlap where there is one (the single section:
 x = 40 .. 240 m). The 40-section line also runs its whole length. Each configuration runs in
-its own fresh process (so its peak memory is its own), once to fill the mode cache and compile,
-then ``--repeats`` times; it prints the median simulated seconds per wall second, of the time
-loop and end to end, the set-up time and the peak resident memory.
+one process, in ``--repeats`` interleaved rounds after a first that compiles and fills the mode
+cache (so that the machine's drift hits each alike); it prints the median simulated seconds per
+wall second, of the time loop and end to end, the set-up time, the loop rate's ratio to the
+single section's (median over rounds), and the peak resident memory of each configuration run
+once in a fresh process of its own.
 
-    python benchmarks/sections.py [--repeats 3] [--skip-full]
+    python benchmarks/sections.py [--repeats 5] [--skip-full]
 """
 
 from __future__ import annotations
@@ -27,62 +29,68 @@ WORKER = r"""
 import json, resource, sys, time
 import pantosim
 from pantosim import case_from_dict
-sections, start, end, repeats = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-catenary = {"preset": "seed-ac-rigid", "span": 8.0, "n_spans": 32, "rayleigh": [0.0125, 1e-4],
-            "element_length": 0.1, "end_ramps": {}}
-if sections > 1:
-    catenary["sections"] = [{"start": 248.0 * k} for k in range(sections)]
-uplift = {"static": 90.0, "aero": 0.00097}
-case = case_from_dict({
-    "catenary": catenary,
-    "pantographs": [{"name": "leading", "preset": "DSA380", "uplift": uplift},
-                    {"name": "trailing", "preset": "DSA380", "offset": -31.0, "uplift": uplift}],
-    "run": {"speed_kmh": 160.0, "dt": 1e-4, "start": start, "end": end, "skip_spans": 1, "solver": "modal"},
-    "output": {"histories": "none"}})
-runs = []
-for i in range(repeats + 1):
-    t0 = time.perf_counter()
-    result = pantosim.simulate(case)
-    total = time.perf_counter() - t0
-    run = result.summary["run"]
-    runs.append({"total_s": total, "loop_s": run["loop_time_s"], "setup_s": run["modal_setup_s"],
-                 "simulated_s": run["simulated_time_s"], "live_max": run["parts_live_max"],
-                 "distinct": run["distinct_parts"], "modes": run["modes"]})
-print(json.dumps({"runs": runs[1:], "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+def make(sections, start, end):
+    catenary = {"preset": "seed-ac-rigid", "span": 8.0, "n_spans": 32, "rayleigh": [0.0125, 1e-4],
+                "element_length": 0.1, "end_ramps": {}}
+    if sections > 1:
+        catenary["sections"] = [{"start": 248.0 * k} for k in range(sections)]
+    uplift = {"static": 90.0, "aero": 0.00097}
+    return case_from_dict({
+        "catenary": catenary,
+        "pantographs": [{"name": "leading", "preset": "DSA380", "uplift": uplift},
+                        {"name": "trailing", "preset": "DSA380", "offset": -31.0, "uplift": uplift}],
+        "run": {"speed_kmh": 160.0, "dt": 1e-4, "start": start, "end": end, "skip_spans": 1, "solver": "modal"},
+        "output": {"histories": "none"}})
+
+configs, repeats = json.loads(sys.argv[1]), int(sys.argv[2])
+cases = [make(*config) for config in configs]
+runs = [[] for _ in cases]
+for round_ in range(repeats + 1):  # interleaved rounds: the machine's drift hits every configuration alike
+    for case, kept in zip(cases, runs):
+        t0 = time.perf_counter()
+        result = pantosim.simulate(case)
+        total = time.perf_counter() - t0
+        run = result.summary["run"]
+        if round_ > 0:  # the first compiles and fills the mode cache
+            kept.append({"total_s": total, "loop_s": run["loop_time_s"], "setup_s": run["modal_setup_s"],
+                         "simulated_s": run["simulated_time_s"], "live_max": run["parts_live_max"],
+                         "distinct": run["distinct_parts"], "modes": run["modes"]})
+print(json.dumps({"runs": runs, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
-def measure(sections: int, start: float, end: float, repeats: int, cache: str) -> dict:
+def measure(configs: list, repeats: int, cache: str) -> dict:
     env = {**os.environ, "PANTOSIM_CACHE": cache}
-    done = subprocess.run([sys.executable, "-c", WORKER, str(sections), str(start), str(end), str(repeats)],
+    done = subprocess.run([sys.executable, "-c", WORKER, json.dumps(configs), str(repeats)],
                           capture_output=True, text=True, env=env, check=True)
     return json.loads(done.stdout)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--skip-full", action="store_true", help="leave out the 40-section line's whole length")
     args = parser.parse_args()
     middle = 248.0 * 5 - 100.0  # 200 m across the overlap of sections 5 and 6
-    configs = [("1 section, 200 m", 1, 40.0, 240.0), ("10 sections, 200 m", 10, middle, middle + 200.0),
-               ("40 sections, 200 m", 40, middle, middle + 200.0)]
+    configs = {"1 section, 200 m": (1, 40.0, 240.0), "10 sections, 200 m": (10, middle, middle + 200.0),
+               "40 sections, 200 m": (40, middle, middle + 200.0)}
     if not args.skip_full:
-        configs.append(("40 sections, 9.9 km", 40, 40.0, 248.0 * 40 - 40.0))
+        configs["40 sections, 9.9 km"] = (40, 40.0, 248.0 * 40 - 40.0)
     cache = tempfile.mkdtemp(prefix="pantosim-bench-cache-")
     try:
+        timed = measure(list(configs.values()), args.repeats, cache)  # all in one process, interleaved
+        peaks = [measure([config], 0, cache)["peak_rss_mb"] for config in configs.values()]  # one process each
         print(f"{'line, travel':<22}{'loop ×rt':>10}{'e2e ×rt':>10}{'set-up s':>10}{'live':>6}{'modes':>7}"
-              f"{'peak MB':>9}")
-        base = None
-        for label, sections, start, end in configs:
-            found = measure(sections, start, end, args.repeats, cache)
-            runs = found["runs"]
+              f"{'peak MB':>9}   loop rate / the single section's (median of per-round ratios)")
+        for label, runs, peak in zip(configs, timed["runs"], peaks):
             loop = statistics.median(r["simulated_s"] / r["loop_s"] for r in runs)
             e2e = statistics.median(r["simulated_s"] / r["total_s"] for r in runs)
             setup = statistics.median(r["setup_s"] for r in runs)
-            base = base or loop
+            ratio = statistics.median((r["simulated_s"] / r["loop_s"]) / (b["simulated_s"] / b["loop_s"])
+                                      for r, b in zip(runs, timed["runs"][0]))
             print(f"{label:<22}{loop:>10.1f}{e2e:>10.1f}{setup:>10.3f}{runs[0]['live_max']:>6}{runs[0]['modes']:>7}"
-                  f"{found['peak_rss_mb']:>9.0f}   loop rate {loop / base:.2f} of the single section's")
+                  f"{peak:>9.0f}   {ratio:.2f}")
     finally:
         shutil.rmtree(cache, ignore_errors=True)
 

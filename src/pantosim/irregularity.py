@@ -18,5 +18,9 @@ def end_ramp(distance: np.ndarray, length: float, rise: float) -> np.ndarray:
     ``length`` metres bend up by ``rise``: 0 on the level bar, ``rise`` at the tip, along the
     quintic s³(10 − 15s + 6s²) in s = 1 − distance/length, so that height, slope and curvature
     are continuous where the ramp leaves the level bar (no kink, no jump in curvature)."""
-    s = np.clip(1.0 - np.asarray(distance, dtype=float) / length, 0.0, 1.0)
-    return rise * s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+    distance = np.asarray(distance, dtype=float)
+    out = np.zeros(distance.shape)
+    near = distance < length  # most points lie on the level bar
+    s = np.minimum(1.0 - distance[near] / length, 1.0)
+    out[near] = rise * s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+    return out

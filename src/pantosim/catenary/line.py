@@ -101,8 +101,7 @@ class Line:
     def _gather(self, x: np.ndarray, index: np.ndarray, method: str, fill: float) -> np.ndarray:
         """A per-point quantity of the sections in ``index`` (``fill`` where −1)."""
         out = np.full(x.shape, fill)
-        for k in np.unique(index[index >= 0]):
-            here = index == k
+        for k, here in _by_section(index):
             out[here] = getattr(self.sections[k], method)(x[here] - self.starts[k])
         return out
 
@@ -114,8 +113,7 @@ class Line:
         index = self.section_index(x, bar)
         dofs, weights = np.zeros((*x.shape, 4), dtype=np.int64), np.zeros((*x.shape, 4))
         height = np.full(x.shape, ABSENT_HEIGHT)
-        for k in np.unique(index[index >= 0]):
-            here = index == k
+        for k, here in _by_section(index):
             d, w, h = self.sections[k].geometry(x[here] - self.starts[k])
             dofs[here], weights[here], height[here] = d + self.offsets[k], w, h
         return dofs, weights, height
@@ -134,6 +132,18 @@ class Line:
     def irregularity(self, x: np.ndarray) -> np.ndarray:
         x = self._on_line(x)
         return self._gather(x, self._lowest(x), "irregularity", 0.0)
+
+
+def _by_section(index: np.ndarray):
+    """(k, mask) for every section k in ``index`` (−1: none). A block of steps touches a few
+    consecutive sections, so their range is scanned rather than hashed."""
+    present = index[index >= 0]
+    if present.size == 0:
+        return
+    for k in range(int(present.min()), int(present.max()) + 1):
+        here = index == k
+        if here.any():
+            yield k, here
 
 
 def build_line(params, build_bar) -> Line:

@@ -517,3 +517,27 @@ def residual_matrix(band, dofs, weights, out):
         for a in range(dofs.shape[1]):
             for b in range(dofs.shape[1]):
                 out[s, a, b] = _residual_pair(band, dofs, weights, s, a, b)
+
+
+@njit(cache=True)
+def regroup(dofs, weights, dof_part, dof_shift, mode_start, mode_stop, out, lo, hi):
+    """Points (P, 4) renumbered into a group of parts: out = DOF + dof_shift[its part] (0 where
+    the weight is 0), and the point's part's modes lo .. hi − 1 in the group (0, 0 for a point
+    with no weight, absent or at a held node). Returns −1, or the first point whose part is not
+    in the group."""
+    for p in range(dofs.shape[0]):
+        top = -1
+        for k in range(4):
+            if weights[p, k] != 0.0:
+                out[p, k] = dofs[p, k] + dof_shift[dof_part[dofs[p, k]]]
+                top = max(top, dofs[p, k])
+            else:
+                out[p, k] = 0
+        if top < 0:
+            lo[p] = hi[p] = 0
+            continue
+        part = dof_part[top]
+        if mode_start[part] < 0:
+            return p
+        lo[p], hi[p] = mode_start[part], mode_stop[part]
+    return -1

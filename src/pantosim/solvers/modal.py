@@ -125,6 +125,7 @@ class Stepper:
                 models[key] = _part_model(part.model, cutoff)
             self._models.append(models[key])
         self._offsets = np.array([part.dof_offset for part in self._parts] + [catenary.n_dofs], dtype=np.int64)
+        self._dof_part = np.repeat(np.arange(len(self._parts)), np.diff(self._offsets))  # part of each DOF
         self._starts = np.array([part.start for part in self._parts])
         self._ends = np.array([part.end for part in self._parts])
         self._probe_part = self._part_of_points(system.probe_dofs, system.probe_weights)
@@ -138,6 +139,7 @@ class Stepper:
         offsets = np.concatenate([rows.offset[:rows.moving], [p.offset for p in system.moving_forces]])
         self._reach = (float(offsets.min()), float(offsets.max())) if len(offsets) else (0.0, 0.0)
         self._groups: dict[tuple, _Group] = {}
+        self._stacks: dict[tuple, tuple] = {}  # stacked arrays by the models they stack
         self._state = self._fresh_state()
         m = sum(len(model.freqs) for model in self._models)
         self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff),
@@ -150,7 +152,7 @@ class Stepper:
     def _part_of_points(self, dofs: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """The part each point (..., 4) lies on, from its largest DOF (held DOFs read 0); −1
         for a point with no weight on any dynamic DOF (absent, or at a held node)."""
-        part = np.searchsorted(self._offsets, dofs.max(axis=-1), side="right") - 1
+        part = self._dof_part[dofs.max(axis=-1)]
         return np.where((weights != 0).any(axis=-1), part, -1)
 
     def _probe_residual(self, k: int) -> np.ndarray:
@@ -171,8 +173,29 @@ class Stepper:
     def _stack(self, parts: tuple[int, ...]) -> _Group:
         """The group of ``parts``: their shapes one part after another along the DOFs (each DOF
         keeps its own part's modes, read from the part's first mode on), bands, and the modes
-        and residual flexibility at the supports and probes, block-diagonal."""
+        and residual flexibility at the supports and probes, block-diagonal. Groups of the same
+        parts' models without probes (a line of identical sections) share their arrays."""
         models = [self._models[k] for k in parts]
+        probed = bool(np.isin(self._probe_part, parts).any())
+        key = None if probed else tuple(id(model) for model in models)
+        arrays = self._stacks.pop(key, None) if key else None
+        if arrays is None:
+            arrays = self._stack_arrays(parts, models)
+        if key:
+            while len(self._stacks) >= GROUP_MEMORY:
+                self._stacks.pop(next(iter(self._stacks)))
+            self._stacks[key] = arrays
+        phi, band, fixed = arrays
+        shift = np.zeros(len(self._parts), dtype=np.int64)
+        start, stop = np.full(len(self._parts), -1, dtype=np.int64), np.full(len(self._parts), -1, dtype=np.int64)
+        d = j = 0
+        for k, model in zip(parts, models):
+            shift[k], start[k], stop[k] = d - self._parts[k].dof_offset, j, j + len(model.freqs)
+            d, j = d + self._parts[k].model.n_dofs, j + len(model.freqs)
+        return _Group(parts, shift, start, stop, phi, np.concatenate([model.omega2 for model in models]),
+                      np.concatenate([model.cmod for model in models]), band, fixed, {})
+
+    def _stack_arrays(self, parts: tuple[int, ...], models: list[_PartModel]):
         sizes = [self._parts[k].model.n_dofs for k in parts]
         counts = [len(model.freqs) for model in models]
         n, m = sum(sizes), sum(counts)
@@ -180,22 +203,22 @@ class Stepper:
         half = max(model.band.shape[1] // 2 for model in models)
         if len(parts) == 1:  # one part: its own arrays, no copy
             phi, band = models[0].phi, models[0].band
-        else:
-            phi = np.zeros((n, max(counts)))
-            band = np.zeros((n, 2 * half + 1))
+        else:  # every entry is written below (a smaller part's shapes padded with zeros)
+            phi = np.empty((n, max(counts)))
+            band = np.empty((n, 2 * half + 1))
         support_rows_t, support_res = np.zeros((m, sum(supports))), np.zeros((n, sum(supports)))
         s = self.system
         n_q = len(s.probe_x)
         probe_rows_t, probe_res = np.zeros((m, n_q)), np.zeros((n, n_q))
-        shift = np.zeros(len(self._parts), dtype=np.int64)
-        start, stop = np.full(len(self._parts), -1, dtype=np.int64), np.full(len(self._parts), -1, dtype=np.int64)
         d = j = c = 0
         for k, model, size, count, n_s in zip(parts, models, sizes, counts, supports):
             dofs, modes = slice(d, d + size), slice(j, j + count)
             if len(parts) > 1:
                 phi[dofs, :count] = model.phi
+                phi[dofs, count:] = 0.0
                 h = model.band.shape[1] // 2
                 band[dofs, half - h:half + h + 1] = model.band
+                band[dofs, :half - h] = band[dofs, half + h + 1:] = 0.0
             support_rows_t[modes, c:c + n_s] = model.support_rows_t
             support_res[dofs, c:c + n_s] = model.support_res
             probe_res[dofs] = self._probe_res[k]
@@ -204,11 +227,8 @@ class Stepper:
                 local = s.probe_dofs[on] - self._parts[k].dof_offset
                 probe_rows_t[modes, on] = _mode_rows(model.phi, np.where(s.probe_weights[on] != 0, local, 0),
                                                      s.probe_weights[on]).T
-            shift[k], start[k], stop[k] = d - self._parts[k].dof_offset, j, j + count
             d, j, c = d + size, j + count, c + n_s
-        fixed = _kernel.Fixed(probe_rows_t, probe_res, support_rows_t, support_res)
-        return _Group(parts, shift, start, stop, phi, np.concatenate([model.omega2 for model in models]),
-                      np.concatenate([model.cmod for model in models]), band, fixed, {})
+        return phi, band, _kernel.Fixed(probe_rows_t, probe_res, support_rows_t, support_res)
 
     def _live(self, chunk: Chunk) -> np.ndarray:
         """(n, P) bool: the parts stepped at each step of the chunk."""
@@ -349,16 +369,13 @@ class Stepper:
 
     def _in_group(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
         """Points' DOFs renumbered into the group's stack, and each point's mode range there."""
-        part = self._part_of_points(dofs, weights)
-        if len(self._parts) == 1:
-            return dofs, np.zeros(part.shape, dtype=np.int64), np.where(part >= 0, len(group.omega2), 0)
-        if (group.mode_start[part[part >= 0]] < 0).any():
+        stacked = np.empty(dofs.shape, dtype=np.int64)
+        lo, hi = np.empty(dofs.shape[:-1], dtype=np.int64), np.empty(dofs.shape[:-1], dtype=np.int64)
+        if _kernel.regroup(dofs.reshape(-1, 4), weights.reshape(-1, 4), self._dof_part, group.dof_shift,
+                           group.mode_start, group.mode_stop, stacked.reshape(-1, 4), lo.reshape(-1),
+                           hi.reshape(-1)) >= 0:
             raise RuntimeError("a contact point lies on a part that is not being stepped")  # a bug, not an input
-        shift = group.dof_shift[np.searchsorted(self._offsets, dofs, side="right") - 1]
-        stacked = np.where(weights != 0, dofs + shift, 0)
-        lo = np.where(part >= 0, group.mode_start[part], 0)
-        hi = np.where(part >= 0, group.mode_stop[part], 0)
-        return np.ascontiguousarray(stacked), lo, hi
+        return stacked, lo, hi
 
     def get_state(self) -> ModalState:
         return copy.deepcopy(self._state)
