@@ -13,6 +13,7 @@ import itertools
 import json
 import math
 import tomllib
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args
 
@@ -204,15 +205,19 @@ class RigidCatenary(_BarKeys):
         """The line's bars, each as a one-bar catenary starting at its own x = 0 (see
         ``starts``): the sections with the line's values as defaults, or the line itself.
         Section 0 keeps the line's seed, so one explicit section is the line without sections."""
+        return list(self._bars)
+
+    @cached_property
+    def _bars(self) -> tuple[RigidCatenary, ...]:  # validated once (the model is frozen)
         if self.sections is None:
-            return [self]
+            return (self,)
         base = self.model_dump(exclude={"sections"})
         bars = []
         for index, section in enumerate(self.sections):
             own = {key: getattr(section, key) for key in section.model_fields_set - {"start"}}
             own.setdefault("seed", self.seed if index == 0 else _derived_seed(self.seed, index))
             bars.append(RigidCatenary.model_validate({**base, **own}))
-        return bars
+        return tuple(bars)
 
     @property
     def starts(self) -> list[float]:

@@ -89,9 +89,13 @@ class Loads(NamedTuple):
 class Fixed(NamedTuple):
     """Fixed output points: probes and supports, modes and residual flexibility there."""
 
-    probe_rows_t: np.ndarray  # (m, Q) mode shapes at the probes, transposed
+    probe_rows: np.ndarray  # (Q, m_part) mode shapes at the probes: modes lo .. hi − 1 of each's part
+    probe_lo: np.ndarray  # (Q,) int
+    probe_hi: np.ndarray  # (Q,) int
     probe_residual: np.ndarray  # (n_dofs, Q)
-    support_rows_t: np.ndarray  # (m, S)
+    support_rows: np.ndarray  # (S, m_part), like the probes'
+    support_lo: np.ndarray  # (S,) int
+    support_hi: np.ndarray  # (S,) int
     support_residual: np.ndarray  # (n_dofs, S)
 
 
@@ -132,9 +136,7 @@ class Work(NamedTuple):
     lcp: np.ndarray  # (R, R + 1)
     batch: np.ndarray  # (K, m) modal coordinates at support samples
     batch_residual: np.ndarray  # (K, S)
-    batch_modal: np.ndarray  # (K, S)
     probe_batch: np.ndarray  # (K, m) modal coordinates of the last steps, for the probes
-    probe_modal: np.ndarray  # (K, Q)
 
 
 def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int) -> Work:
@@ -143,8 +145,7 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n
                 np.zeros(r, dtype=np.int64), np.zeros(r, dtype=np.int64),
                 np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
                 np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
-                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, n_supports)),
-                np.zeros((SUPPORT_BATCH, m)), np.zeros((SUPPORT_BATCH, n_probes)))
+                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, m)))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -167,6 +168,13 @@ def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi
         if prev >= 0:
             cross += out[prev, j] * scaled
     return dot, self_, cross
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _same_part(mode_lo, mode_hi, i, a, b):
+    """Whether rows a and b lie on the same part at step i (rows on different parts, or with no
+    weight on any DOF, have no residual coupling: skip the band reads, which miss the cache)."""
+    return mode_lo[i, a] == mode_lo[i, b] and mode_hi[i, a] == mode_hi[i, b] and mode_lo[i, a] < mode_hi[i, a]
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -214,11 +222,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_lo, force_hi = loads
-    probe_rows_t, probe_res, support_rows_t, support_res = fixed
+    probe_rows, probe_lo, probe_hi, probe_res, support_rows, support_lo, support_hi, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
-     batch, batch_residual, batch_modal, probe_batch, probe_modal) = work
+     batch, batch_residual, probe_batch) = work
     dt, alpha, beta, gamma, a0, _, weight, every = coef
 
     n = o_gap.shape[0]
@@ -281,7 +289,8 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             if r > 0:
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
-                residual = _residual_pair(band, rdofs, rweights, i, r - 1, r)
+                residual = (_residual_pair(band, rdofs, rweights, i, r - 1, r)
+                            if _same_part(mode_lo, mode_hi, i, r - 1, r) else 0.0)
                 h[r - 1, r] = h[r, r - 1] = cross + link + residual / weight
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
@@ -290,7 +299,9 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
-                h[r, s] = h[s, r] = total + link + _residual_pair(band, rdofs, rweights, i, r, s) / weight
+                same = _same_part(mode_lo, mode_hi, i, r, s)
+                residual = _residual_pair(band, rdofs, rweights, i, r, s) if same else 0.0
+                h[r, s] = h[s, r] = total + link + residual / weight
         if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
             return i
         for r in range(n_r):
@@ -357,7 +368,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 probe_batch[probed, j] = eta[j]
             probed += 1
             if probed == probe_batch.shape[0]:
-                _flush_probes(probe_batch, probe_modal, probe_rows_t, probed, o_probe, i + 1)
+                _flush_probes(probe_batch, probe_rows, probe_lo, probe_hi, probed, o_probe, i + 1)
                 probed = 0
         if step == sample and n_s > 0:
             sample += every
@@ -367,12 +378,12 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 batch[batched, j] = eta[j]
             batched += 1
             if batched == batch.shape[0]:
-                _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, support_max)
+                _flush_supports(batch, batch_residual, support_rows, support_lo, support_hi, batched, support_max)
                 batched = 0
     if batched > 0:
-        _flush_supports(batch, batch_residual, batch_modal, support_rows_t, batched, support_max)
+        _flush_supports(batch, batch_residual, support_rows, support_lo, support_hi, batched, support_max)
     if probed > 0:
-        _flush_probes(probe_batch, probe_modal, probe_rows_t, probed, o_probe, n)
+        _flush_probes(probe_batch, probe_rows, probe_lo, probe_hi, probed, o_probe, n)
     return -1
 
 
@@ -453,23 +464,28 @@ def _residual_deflection(residual, rdofs, rweights, force, fdofs, fweights, fval
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _flush_supports(batch, batch_residual, batch_modal, rows_t, count, support_max):
-    """Support displacements of the first ``count`` batched samples, modes (one matrix product,
-    BLAS) plus residual, folded into their running maxima. Batching keeps the support mode
-    shapes, larger than the L1 cache, from evicting the step's working set at every sample."""
-    np.dot(batch[:count], rows_t, batch_modal[:count])
-    for i in range(count):
-        for r in range(support_max.shape[0]):
-            support_max[r] = max(support_max[r], batch_modal[i, r] + batch_residual[i, r])
+def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
+    """Support displacements of the first ``count`` batched samples, modes (each support over
+    its own part's modes) plus residual, folded into their running maxima. Batching keeps the
+    support mode shapes, larger than the L1 cache, from evicting the step's working set at
+    every sample. A loop, not BLAS: its threads would spin against this one on a small machine."""
+    for r in range(support_max.shape[0]):
+        for i in range(count):
+            total = batch_residual[i, r]
+            for k in range(hi[r] - lo[r]):
+                total += batch[i, lo[r] + k] * rows[r, k]
+            support_max[r] = max(support_max[r], total)
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _flush_probes(batch, modal, rows_t, count, probe, end):
+def _flush_probes(batch, rows, lo, hi, count, probe, end):
     """Add the modes' part to the probe displacements of the ``count`` steps before ``end``."""
-    np.dot(batch[:count], rows_t, modal[:count])
-    for i in range(count):
-        for r in range(probe.shape[1]):
-            probe[end - count + i, r] += modal[i, r]
+    for r in range(probe.shape[1]):
+        for i in range(count):
+            total = 0.0
+            for k in range(hi[r] - lo[r]):
+                total += batch[i, lo[r] + k] * rows[r, k]
+            probe[end - count + i, r] += total
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -38,7 +38,7 @@ from . import _kernel
 from .history import ChunkOutputs
 
 NAME = "modal"
-SECTION_LINGER_S = 0.2  # s a part is stepped on after the train has left it (its free decay)
+SECTION_LINGER_S = 0.05  # s a part is stepped on after the train has left it (its free decay)
 GROUP_MEMORY = 4  # stacked groups of live parts kept ready
 
 
@@ -52,7 +52,7 @@ class _PartModel(NamedTuple):
     cmod: np.ndarray
     band: np.ndarray
     free_supports: np.ndarray  # indices, among the part's supports, of those not held
-    support_rows_t: np.ndarray  # (m_k, S_k)
+    support_rows: np.ndarray  # (S_k, m_k)
     support_res: np.ndarray  # (n_k, S_k)
 
 
@@ -68,7 +68,7 @@ def _part_model(model, cutoff: float) -> _PartModel:
     key = fingerprint(model.stiffness, model.mass, model.damping, supports)
     band, support_res, cmod = cached(("modal model", key, cutoff), lambda: _modal_model(model, freqs, phi, free))
     return _PartModel(freqs, phi, (2 * np.pi * freqs) ** 2, cmod, band, free,
-                      np.ascontiguousarray(phi[supports[free]].T), support_res)
+                      np.ascontiguousarray(phi[supports[free]]), support_res)
 
 
 @dataclass(eq=False)
@@ -198,7 +198,7 @@ class Stepper:
     def _stack_arrays(self, parts: tuple[int, ...], models: list[_PartModel]):
         sizes = [self._parts[k].model.n_dofs for k in parts]
         counts = [len(model.freqs) for model in models]
-        n, m = sum(sizes), sum(counts)
+        n = sum(sizes)
         supports = [len(model.free_supports) for model in models]
         half = max(model.band.shape[1] // 2 for model in models)
         if len(parts) == 1:  # one part: its own arrays, no copy
@@ -206,29 +206,35 @@ class Stepper:
         else:  # every entry is written below (a smaller part's shapes padded with zeros)
             phi = np.empty((n, max(counts)))
             band = np.empty((n, 2 * half + 1))
-        support_rows_t, support_res = np.zeros((m, sum(supports))), np.zeros((n, sum(supports)))
+        m_part = max(counts)
+        support_rows, support_res = np.zeros((sum(supports), m_part)), np.zeros((n, sum(supports)))
+        support_lo, support_hi = np.zeros(sum(supports), dtype=np.int64), np.zeros(sum(supports), dtype=np.int64)
         s = self.system
         n_q = len(s.probe_x)
-        probe_rows_t, probe_res = np.zeros((m, n_q)), np.zeros((n, n_q))
+        probe_rows, probe_res = np.zeros((n_q, m_part)), np.zeros((n, n_q))
+        probe_lo, probe_hi = np.zeros(n_q, dtype=np.int64), np.zeros(n_q, dtype=np.int64)
         d = j = c = 0
         for k, model, size, count, n_s in zip(parts, models, sizes, counts, supports):
-            dofs, modes = slice(d, d + size), slice(j, j + count)
+            dofs = slice(d, d + size)
             if len(parts) > 1:
                 phi[dofs, :count] = model.phi
                 phi[dofs, count:] = 0.0
                 h = model.band.shape[1] // 2
                 band[dofs, half - h:half + h + 1] = model.band
                 band[dofs, :half - h] = band[dofs, half + h + 1:] = 0.0
-            support_rows_t[modes, c:c + n_s] = model.support_rows_t
+            support_rows[c:c + n_s, :count] = model.support_rows
+            support_lo[c:c + n_s], support_hi[c:c + n_s] = j, j + count
             support_res[dofs, c:c + n_s] = model.support_res
             probe_res[dofs] = self._probe_res[k]
             on = np.flatnonzero(self._probe_part == k)
             if len(on):
                 local = s.probe_dofs[on] - self._parts[k].dof_offset
-                probe_rows_t[modes, on] = _mode_rows(model.phi, np.where(s.probe_weights[on] != 0, local, 0),
-                                                     s.probe_weights[on]).T
+                probe_rows[on, :count] = _mode_rows(model.phi, np.where(s.probe_weights[on] != 0, local, 0),
+                                                    s.probe_weights[on])
+                probe_lo[on], probe_hi[on] = j, j + count
             d, j, c = d + size, j + count, c + n_s
-        return phi, band, _kernel.Fixed(probe_rows_t, probe_res, support_rows_t, support_res)
+        return phi, band, _kernel.Fixed(probe_rows, probe_lo, probe_hi, probe_res, support_rows, support_lo,
+                                        support_hi, support_res)
 
     def _live(self, chunk: Chunk) -> np.ndarray:
         """(n, P) bool: the parts stepped at each step of the chunk."""
