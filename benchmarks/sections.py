@@ -2,7 +2,7 @@
 
 Sections of 32 spans of 8 m (256 m) on the seed-ac-rigid bar, each overlapping the next by one
 span (starts every 248 m) with the default end ramps; two DSA380 pantographs 31 m apart at
-160 km/h, dt = 1e-4 s, modal solver, histories off. Lines of 1, 10 and 40 sections (40: 9.9 km)
+160 km/h, dt = 1e-4 s, modal solver, histories off, BLAS on one thread. Lines of 1, 10 and 40 sections (40: 9.9 km)
 each run the same 200 m of travel, across an overlap where there is one (the single section:
 x = 40 .. 240 m). The 40-section line also runs its whole length. Each configuration runs in
 one process, in ``--repeats`` interleaved rounds after a first that compiles and fills the mode
@@ -61,7 +61,7 @@ print(json.dumps({"runs": runs, "peak_rss_mb": resource.getrusage(resource.RUSAG
 
 
 def measure(configs: list, repeats: int, cache: str) -> dict:
-    env = {**os.environ, "PANTOSIM_CACHE": cache}
+    env = {**os.environ, "PANTOSIM_CACHE": cache, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
     done = subprocess.run([sys.executable, "-c", WORKER, json.dumps(configs), str(repeats)],
                           capture_output=True, text=True, env=env, check=True)
     return json.loads(done.stdout)

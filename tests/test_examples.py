@@ -60,3 +60,21 @@ def test_example_study_runs(path, tmp_path):
     for length in study.spec.sweep["catenary.span"]:
         speeds = sorted(study.spec.sweep["run.speed_kmh"])
         assert rows[(speeds[0], length, "leading")] < rows[(speeds[-1], length, "leading")]
+
+
+def test_line_example_hands_the_heads_from_bar_to_bar():
+    path = Path(__file__).parent.parent / "examples" / "line.toml"
+    case = load_case(path, SHORTEN + ["run.end=280.0"])  # through the first overlap, [224, 240] m
+    result = simulate(case)
+    ds = result.dataset
+    by_section = ds.contact_force_by_section.values
+    assert abs(by_section.sum(axis=1) - ds.contact_force.values).max() < 1e-9
+    for p, name in enumerate(ds.pantograph.values):
+        x = ds.position.sel(pantograph=name).values
+        assert by_section[p, 1][x < 224.0].max() == 0 and by_section[p, 0][x > 240.0].max() == 0
+        if x.max() > 240.0:
+            assert by_section[p, 1][x > 240.0].min() >= 0 and by_section[p, 1][(x > 230) & (x < 240)].max() > 0
+    zones = {zone["name"]: zone for zone in result.summary["zones"]}
+    assert {"overlap 1-2", "overlap 2-3", "overlap 3-4", "expansion joint at 120 m"} <= set(zones)
+    overlap = zones["overlap 1-2"]["pantographs"][0]
+    assert overlap["mean"] == pytest.approx(case.pantographs[0].uplift.force(160.0), rel=0.1)

@@ -40,6 +40,7 @@ from .history import ChunkOutputs
 NAME = "modal"
 SECTION_LINGER_S = 0.05  # s a part is stepped on after the train has left it (its free decay)
 GROUP_MEMORY = 4  # stacked groups of live parts kept ready
+_STACKS: dict = {}  # stacked arrays of groups without probes, by the part models they stack
 
 
 class _PartModel(NamedTuple):
@@ -139,7 +140,6 @@ class Stepper:
         offsets = np.concatenate([rows.offset[:rows.moving], [p.offset for p in system.moving_forces]])
         self._reach = (float(offsets.min()), float(offsets.max())) if len(offsets) else (0.0, 0.0)
         self._groups: dict[tuple, _Group] = {}
-        self._stacks: dict[tuple, tuple] = {}  # stacked arrays by the models they stack
         self._state = self._fresh_state()
         m = sum(len(model.freqs) for model in self._models)
         self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff),
@@ -177,14 +177,18 @@ class Stepper:
         parts' models without probes (a line of identical sections) share their arrays."""
         models = [self._models[k] for k in parts]
         probed = bool(np.isin(self._probe_part, parts).any())
-        key = None if probed else tuple(id(model) for model in models)
-        arrays = self._stacks.pop(key, None) if key else None
-        if arrays is None:
+        # the cached arrays of a part model are the same objects from run to run (cache.cached)
+        key = None if probed else tuple((id(m.phi), id(m.band), id(m.support_res)) for m in models)
+        known = _STACKS.pop(key, None) if key else None
+        if known is not None and all(a.phi is b.phi and a.band is b.band and a.support_res is b.support_res
+                                     for a, b in zip(known[0], models)):
+            arrays = known[1]
+        else:
             arrays = self._stack_arrays(parts, models)
         if key:
-            while len(self._stacks) >= GROUP_MEMORY:
-                self._stacks.pop(next(iter(self._stacks)))
-            self._stacks[key] = arrays
+            while len(_STACKS) >= GROUP_MEMORY:
+                _STACKS.pop(next(iter(_STACKS)))
+            _STACKS[key] = (models, arrays)  # the models kept alive, so that their ids stay theirs
         phi, band, fixed = arrays
         shift = np.zeros(len(self._parts), dtype=np.int64)
         start, stop = np.full(len(self._parts), -1, dtype=np.int64), np.full(len(self._parts), -1, dtype=np.int64)
@@ -236,11 +240,14 @@ class Stepper:
         return phi, band, _kernel.Fixed(probe_rows, probe_lo, probe_hi, probe_res, support_rows, support_lo,
                                         support_hi, support_res)
 
-    def _live(self, chunk: Chunk) -> np.ndarray:
-        """(n, P) bool: the parts stepped at each step of the chunk."""
+    def _live(self, chunk: Chunk) -> tuple[np.ndarray, np.ndarray]:
+        """The parts that may be stepped in the chunk (C,), and which of them are at each step
+        (n, C) bool."""
         rear = chunk.train_x + self._reach[0] - chunk.speed * SECTION_LINGER_S
         front = chunk.train_x + self._reach[1]
-        return ((self._starts[None, :] <= front[:, None]) & (self._ends[None, :] >= rear[:, None])) | self._always
+        near = np.flatnonzero(((self._starts <= front.max()) & (self._ends >= rear.min())) | self._always)
+        starts, ends = self._starts[near], self._ends[near]
+        return near, ((starts[None, :] <= front[:, None]) & (ends[None, :] >= rear[:, None])) | self._always[near]
 
     def _operators(self, group: _Group, kind: str):
         """Kernel coefficients, modal effective inverse and pantograph operators of a group for
@@ -333,11 +340,11 @@ class Stepper:
 
     def _run(self, chunk: Chunk, kind: str, *, timed: bool) -> ChunkOutputs:
         """The chunk in segments of constant live parts."""
-        live = self._live(chunk)
+        near, live = self._live(chunk)
         cuts = [0, *(np.flatnonzero((live[1:] != live[:-1]).any(axis=1)) + 1), chunk.size]
         outputs = []
         for a, b in zip(cuts[:-1], cuts[1:]):
-            parts = tuple(int(k) for k in np.flatnonzero(live[a]))
+            parts = tuple(int(k) for k in near[live[a]])
             self.info["parts_live_max"] = max(self.info["parts_live_max"], len(parts))
             outputs.append(self._run_group(chunk if len(cuts) == 2 else chunk.steps(a, b), self._group(parts),
                                            kind, timed))
