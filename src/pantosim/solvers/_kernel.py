@@ -152,21 +152,25 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n
 def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi):
     """out[row, lo:hi] = the mode shapes at point ``point`` of step ``i``, known to be zero
     outside modes lo .. hi − 1 (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s
-    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass)."""
+    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass).
+    The loop runs over views from 0, so that numba knows its indices are not negative (no
+    wraparound test per access, which would keep LLVM from vectorising it)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
+    p0, p1, p2, p3 = phi[d0], phi[d1], phi[d2], phi[d3]
+    mine, before = out[row, lo:hi], out[max(prev, 0), lo:hi]
+    f, s = free[lo:hi], inv_s[lo:hi]
     dot = 0.0
     self_ = 0.0
     cross = 0.0
-    for j in range(lo, hi):  # prev is loop-invariant: LLVM unswitches the branch
-        k = j - lo
-        shape = w0 * phi[d0, k] + w1 * phi[d1, k] + w2 * phi[d2, k] + w3 * phi[d3, k]
-        out[row, j] = shape
-        dot += shape * free[j]
-        scaled = shape * inv_s[j]
+    for k in range(hi - lo):  # prev is loop-invariant: LLVM unswitches the branch
+        shape = w0 * p0[k] + w1 * p1[k] + w2 * p2[k] + w3 * p3[k]
+        mine[k] = shape
+        dot += shape * f[k]
+        scaled = shape * s[k]
         self_ += shape * scaled
         if prev >= 0:
-            cross += out[prev, j] * scaled
+            cross += before[k] * scaled
     return dot, self_, cross
 
 
@@ -295,8 +299,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
                 total = 0.0
-                for j in range(max(mode_lo[i, r], mode_lo[i, s]), min(mode_hi[i, r], mode_hi[i, s])):
-                    total += shapes[r, j] * shapes[s, j] * inv_s[j]
+                a, b = max(mode_lo[i, r], mode_lo[i, s]), min(mode_hi[i, r], mode_hi[i, s])
+                if a < b:
+                    x, y, z = shapes[r, a:b], shapes[s, a:b], inv_s[a:b]
+                    for k in range(b - a):
+                        total += x[k] * y[k] * z[k]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
                 same = _same_part(mode_lo, mode_hi, i, r, s)
@@ -331,8 +338,10 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     row1 = r
                 else:
                     c = mult[r]
-                    for j in range(mode_lo[i, r], mode_hi[i, r]):
-                        free[j] -= inv_s[j] * shapes[r, j] * c
+                    a, b = mode_lo[i, r], mode_hi[i, r]
+                    x, y, z = free[a:b], inv_s[a:b], shapes[r, a:b]
+                    for k in range(b - a):
+                        x[k] -= y[k] * z[k] * c
         c0 = mult[row0] if row0 >= 0 else 0.0
         c1 = mult[row1] if row1 >= 0 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
@@ -470,10 +479,12 @@ def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
     support mode shapes, larger than the L1 cache, from evicting the step's working set at
     every sample. A loop, not BLAS: its threads would spin against this one on a small machine."""
     for r in range(support_max.shape[0]):
+        shape = rows[r]
         for i in range(count):
             total = batch_residual[i, r]
+            eta = batch[i, lo[r]:hi[r]]  # a view from 0: no wraparound test per access
             for k in range(hi[r] - lo[r]):
-                total += batch[i, lo[r] + k] * rows[r, k]
+                total += eta[k] * shape[k]
             support_max[r] = max(support_max[r], total)
 
 
@@ -481,10 +492,12 @@ def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
 def _flush_probes(batch, rows, lo, hi, count, probe, end):
     """Add the modes' part to the probe displacements of the ``count`` steps before ``end``."""
     for r in range(probe.shape[1]):
+        shape = rows[r]
         for i in range(count):
             total = 0.0
+            eta = batch[i, lo[r]:hi[r]]
             for k in range(hi[r] - lo[r]):
-                total += batch[i, lo[r] + k] * rows[r, k]
+                total += eta[k] * shape[k]
             probe[end - count + i, r] += total
 
 
