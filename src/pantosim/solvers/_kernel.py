@@ -68,8 +68,8 @@ class Rows(NamedTuple):
     weights: np.ndarray  # (n, R, 4)
     surface: np.ndarray  # (n, R) m
     self_residual: np.ndarray  # (n, R) N_rᵀ G N_r: the left-out modes' flexibility at each row, m/N
-    mode_lo: np.ndarray  # (n, R) int: the row's shapes are zero outside modes mode_lo .. mode_hi − 1
-    mode_hi: np.ndarray  # (n, R) int (a line of sections: the modes of the section under the row)
+    mode_lo: np.ndarray  # (R,) int: the row's shapes are zero outside modes mode_lo .. mode_hi − 1
+    mode_hi: np.ndarray  # (R,) int (a line of sections: the modes of the section under the row)
 
 
 class Loads(NamedTuple):
@@ -122,7 +122,7 @@ class Work(NamedTuple):
     free: np.ndarray
     fnew: np.ndarray
     shapes: np.ndarray  # (max(1, R + F), m); row r is zero outside modes shape_lo[r] .. shape_hi[r] − 1
-    shape_lo: np.ndarray  # (R,) int
+    shape_lo: np.ndarray  # (R,) int: the modes the rows had in the last call (see ``clear_moved_rows``)
     shape_hi: np.ndarray  # (R,) int
     qpred: np.ndarray
     qvpred: np.ndarray
@@ -153,32 +153,32 @@ def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi
     """out[row, lo:hi] = the mode shapes at point ``point`` of step ``i``, known to be zero
     outside modes lo .. hi − 1 (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s
     and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass).
-    The loop runs over views from 0, so that numba knows its indices are not negative (no
-    wraparound test per access, which would keep LLVM from vectorising it)."""
+    Indices are unsigned or counted from 0, so that numba knows they are not negative: a
+    wraparound test per access kept LLVM from vectorising the loop (and views instead cost two
+    atomic reference counts each)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
-    p0, p1, p2, p3 = phi[d0], phi[d1], phi[d2], phi[d3]
-    mine, before = out[row, lo:hi], out[max(prev, 0), lo:hi]
-    f, s = free[lo:hi], inv_s[lo:hi]
+    before = max(prev, 0)
     dot = 0.0
     self_ = 0.0
     cross = 0.0
     for k in range(hi - lo):  # prev is loop-invariant: LLVM unswitches the branch
-        shape = w0 * p0[k] + w1 * p1[k] + w2 * p2[k] + w3 * p3[k]
-        mine[k] = shape
-        dot += shape * f[k]
-        scaled = shape * s[k]
+        j = np.uint64(lo + k)
+        shape = w0 * phi[d0, k] + w1 * phi[d1, k] + w2 * phi[d2, k] + w3 * phi[d3, k]
+        out[row, j] = shape
+        dot += shape * free[j]
+        scaled = shape * inv_s[j]
         self_ += shape * scaled
         if prev >= 0:
-            cross += before[k] * scaled
+            cross += out[before, j] * scaled
     return dot, self_, cross
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _same_part(mode_lo, mode_hi, i, a, b):
-    """Whether rows a and b lie on the same part at step i (rows on different parts, or with no
-    weight on any DOF, have no residual coupling: skip the band reads, which miss the cache)."""
-    return mode_lo[i, a] == mode_lo[i, b] and mode_hi[i, a] == mode_hi[i, b] and mode_lo[i, a] < mode_hi[i, a]
+def _same_part(mode_lo, mode_hi, a, b):
+    """Whether rows a and b lie on the same part (rows on different parts, or with no weight on
+    any DOF, have no residual coupling: skip the band reads, which miss the cache)."""
+    return mode_lo[a] == mode_lo[b] and mode_hi[a] == mode_hi[b] and mode_lo[a] < mode_hi[a]
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -280,11 +280,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
         for r in range(n_r):
-            lo, hi = mode_lo[i, r], mode_hi[i, r]
-            if lo != shape_lo[r] or hi != shape_hi[r]:  # onto another part (or none): clear the old modes
-                for j in range(shape_lo[r], shape_hi[r]):
-                    shapes[r, j] = 0.0
-                shape_lo[r], shape_hi[r] = lo, hi
+            lo, hi = mode_lo[r], mode_hi[r]
             dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, lo, hi)
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
@@ -294,19 +290,18 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
                 residual = (_residual_pair(band, rdofs, rweights, i, r - 1, r)
-                            if _same_part(mode_lo, mode_hi, i, r - 1, r) else 0.0)
+                            if _same_part(mode_lo, mode_hi, r - 1, r) else 0.0)
                 h[r - 1, r] = h[r, r - 1] = cross + link + residual / weight
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
                 total = 0.0
-                a, b = max(mode_lo[i, r], mode_lo[i, s]), min(mode_hi[i, r], mode_hi[i, s])
-                if a < b:
-                    x, y, z = shapes[r, a:b], shapes[s, a:b], inv_s[a:b]
-                    for k in range(b - a):
-                        total += x[k] * y[k] * z[k]
+                a, b = max(mode_lo[r], mode_lo[s]), min(mode_hi[r], mode_hi[s])
+                for k in range(b - a):
+                    j = np.uint64(a + k)
+                    total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
-                same = _same_part(mode_lo, mode_hi, i, r, s)
+                same = _same_part(mode_lo, mode_hi, r, s)
                 residual = _residual_pair(band, rdofs, rweights, i, r, s) if same else 0.0
                 h[r, s] = h[s, r] = total + link + residual / weight
         if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
@@ -338,10 +333,10 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     row1 = r
                 else:
                     c = mult[r]
-                    a, b = mode_lo[i, r], mode_hi[i, r]
-                    x, y, z = free[a:b], inv_s[a:b], shapes[r, a:b]
-                    for k in range(b - a):
-                        x[k] -= y[k] * z[k] * c
+                    a = mode_lo[r]
+                    for k in range(mode_hi[r] - a):
+                        j = np.uint64(a + k)
+                        free[j] -= inv_s[j] * shapes[r, j] * c
         c0 = mult[row0] if row0 >= 0 else 0.0
         c1 = mult[row1] if row1 >= 0 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
@@ -474,18 +469,25 @@ def _residual_deflection(residual, rdofs, rweights, force, fdofs, fweights, fval
 
 @njit(cache=True, fastmath=FASTMATH)
 def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
-    """Support displacements of the first ``count`` batched samples, modes (each support over
-    its own part's modes) plus residual, folded into their running maxima. Batching keeps the
-    support mode shapes, larger than the L1 cache, from evicting the step's working set at
-    every sample. A loop, not BLAS: its threads would spin against this one on a small machine."""
-    for r in range(support_max.shape[0]):
-        shape = rows[r]
-        for i in range(count):
-            total = batch_residual[i, r]
-            eta = batch[i, lo[r]:hi[r]]  # a view from 0: no wraparound test per access
-            for k in range(hi[r] - lo[r]):
-                total += eta[k] * shape[k]
-            support_max[r] = max(support_max[r], total)
+    """Support displacements of the first ``count`` batched samples, modes plus residual,
+    folded into their running maxima: one matrix product (BLAS) per part, over its supports
+    (consecutive, with the same modes) and its own modes only. Batching keeps the support mode
+    shapes, larger than the L1 cache, from evicting the step's working set at every sample."""
+    n_s = support_max.shape[0]
+    first = 0
+    while first < n_s:
+        last = first + 1
+        while last < n_s and lo[last] == lo[first]:
+            last += 1
+        a, b = lo[first], hi[first]
+        if b > a:
+            eta = np.ascontiguousarray(batch[:count, a:b])
+            shapes_t = np.ascontiguousarray(rows[first:last, :b - a].T)
+            modal = np.dot(eta, shapes_t)
+            for i in range(count):
+                for r in range(last - first):
+                    support_max[first + r] = max(support_max[first + r], modal[i, r] + batch_residual[i, first + r])
+        first = last
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -570,3 +572,15 @@ def regroup(dofs, weights, dof_part, dof_shift, mode_start, mode_stop, out, lo, 
             return p
         lo[p], hi[p] = mode_start[part], mode_stop[part]
     return -1
+
+
+@njit(cache=True)
+def clear_moved_rows(work, mode_lo, mode_hi):
+    """Before a call whose rows have modes mode_lo .. mode_hi − 1 (R,): clear the old modes of
+    the rows whose modes changed (onto another part, or none), so that each shapes row stays
+    zero outside its modes. (A test per step inside the loop slowed it by a third.)"""
+    shapes, shape_lo, shape_hi = work.shapes, work.shape_lo, work.shape_hi
+    for r in range(shape_lo.shape[0]):
+        if mode_lo[r] != shape_lo[r] or mode_hi[r] != shape_hi[r]:
+            shapes[r, shape_lo[r]:shape_hi[r]] = 0.0
+            shape_lo[r], shape_hi[r] = mode_lo[r], mode_hi[r]

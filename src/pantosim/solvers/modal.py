@@ -364,20 +364,29 @@ class Stepper:
         force_dofs, force_lo, force_hi = self._in_group(group, chunk.force_dofs, chunk.force_weights)
         self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
         _kernel.residual_diagonal(group.band, row_dofs, chunk.row_weights, self_residual)
-        rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, row_dofs, chunk.row_weights, chunk.row_surface,
-                            self_residual, lo, hi)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
-        loads = _kernel.Loads(force_dofs, chunk.force_weights, chunk.force_values, chunk.force_surface,
-                              chunk.pantograph_load, response, force_lo, force_hi)
         state = self._kernel_state(group)
-        started = time.perf_counter()
-        failed = _kernel.run_steps(chunk.first, coef, modes, chain, rows, loads, group.fixed, state, out, group.work)
-        if timed:
-            self.info["loop_time_s"] += time.perf_counter() - started
+        # one kernel call per stretch over which every row keeps its modes (a row moves onto
+        # another part, or off every bar, a few times per section)
+        cuts = [0, *(np.flatnonzero((lo[1:] != lo[:-1]).any(axis=1) | (hi[1:] != hi[:-1]).any(axis=1)) + 1),
+                chunk.size]
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            _kernel.clear_moved_rows(group.work, lo[a], hi[a])
+            rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, row_dofs[a:b], chunk.row_weights[a:b],
+                                chunk.row_surface[a:b], self_residual[a:b], lo[a], hi[a])
+            loads = _kernel.Loads(force_dofs[a:b], chunk.force_weights[a:b], chunk.force_values[a:b],
+                                  chunk.force_surface[a:b], chunk.pantograph_load[a:b], response[a:b],
+                                  force_lo[a:b], force_hi[a:b])
+            started = time.perf_counter()
+            failed = _kernel.run_steps(chunk.first + a, coef, modes, chain, rows, loads, group.fixed, state,
+                                       ChunkOutputs(*(array[a:b] for array in out)), group.work)
+            if timed:
+                self.info["loop_time_s"] += time.perf_counter() - started
+            if failed >= 0:
+                self._keep_state(group, state)
+                raise SimulationDiverged(float(chunk.time[a + failed]), float(chunk.train_x[a + failed]),
+                                         "non-finite or runaway contact gap in the modal solver")
         self._keep_state(group, state)
-        if failed >= 0:
-            raise SimulationDiverged(float(chunk.time[failed]), float(chunk.train_x[failed]),
-                                     "non-finite or runaway contact gap in the modal solver")
         return out
 
     def _in_group(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
