@@ -20,9 +20,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import rigid
-from .interface import POINT_DOFS, FixedRows, OutsideStructure
+from .interface import POINT_DOFS, FixedRows, OutsideStructure, Part
 
-__all__ = ["BUILDERS", "POINT_DOFS", "Catenary", "FixedRows", "OutsideStructure", "build_catenary"]
+__all__ = ["BUILDERS", "POINT_DOFS", "Catenary", "FixedRows", "OutsideStructure", "Part", "build_catenary"]
 
 class Catenary(Protocol):
     """What every catenary model provides. SI units; z up; x along the track."""
@@ -38,13 +38,26 @@ class Catenary(Protocol):
     def n_dofs(self) -> int: ...
 
     @property
+    def bars(self) -> int:
+        """How many contact surfaces may lie over one point (1; 2 on a line of sections): each
+        collector strip gets a contact row per bar slot."""
+
+    @property
+    def parts(self) -> list[Part]:
+        """The mechanically independent pieces, in DOF order (one for a single bar)."""
+
+    def section_index(self, x: np.ndarray, bar: int | None = None) -> np.ndarray:
+        """The section of slot ``bar`` over each x (−1: none; without ``bar``, the lowest)."""
+
+    @property
     def extent(self) -> tuple[float, float]:
         """x of the contact surface's first and last point, m."""
 
-    def locate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def locate(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Dynamic DOFs and weights (..., POINT_DOFS) of the contact surface at ``x`` (m): the
         displacement there is (weights·u[dofs]).sum(-1), and the same weights spread a point
-        force. Raises OutsideStructure for x off the structure (no clipping)."""
+        force. ``bar``: the bar slot (absent there: weights 0), or None for the lowest surface.
+        Raises OutsideStructure for x off the structure (no clipping beyond rounding)."""
 
     def static_height(self, x: np.ndarray) -> np.ndarray:
         """Height of the contact surface at rest under self-weight, m (smooth along x)."""
@@ -55,8 +68,9 @@ class Catenary(Protocol):
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Static height plus irregularities (wear) of the contact surface, m."""
 
-    def geometry(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``locate(x)`` and ``surface_height(x)`` in one pass: dofs, weights, height."""
+    def geometry(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``locate(x, bar)`` and the surface height in one pass: dofs, weights, height (an
+        absent bar's height is ABSENT_HEIGHT, far above any head)."""
 
     def describe(self) -> dict:
         """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""
