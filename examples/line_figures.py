@@ -18,7 +18,7 @@ def main() -> None:
     out = HERE.parent / "docs" / "figures"
     out.mkdir(parents=True, exist_ok=True)
     zones = result.summary["zones"]
-    plots.line_forces(result.dataset, zones, out)
+    plots.line_forces(result.dataset, zones, result.summary["run"]["window_m"], out)
     plots.overlap_forces(result.dataset, next(z for z in zones if z["name"].startswith("overlap")), out)
     for p in result.summary["pantographs"]:
         print(f"{p['name']}: mean {p['mean']:.1f} N, std {p['std']:.1f} N, contact loss {p['contact_loss_pct']:.2f} %")

@@ -187,19 +187,22 @@ def span_curves(case, out_dir: Path) -> dict[str, Path]:
 CATENARY_FIGURES = {"rigid": [("Analytical span curves (eqs. 7 and 8)", span_curves)]}
 
 
-def line_forces(dataset: xr.Dataset, zones: list[dict], out_dir: Path) -> dict[str, Path]:
-    """A run along a line of sections: the filtered contact force of each pantograph over x,
-    with the line's zones shaded (overlaps) or marked (joints and others)."""
+def line_forces(dataset: xr.Dataset, zones: list[dict], window: tuple[float, float], out_dir: Path) -> dict[str, Path]:
+    """A run along a line of sections: the filtered contact force of each pantograph over x in
+    the analysis window, with the line's zones shaded (overlaps) or marked (joints and others)."""
     fig, ax = plt.subplots(figsize=(10, 3.4), layout="constrained")
     for name in dataset.pantograph.values:
-        ax.plot(dataset.position.sel(pantograph=name).values,
-                dataset.contact_force_filtered.sel(pantograph=name).values, lw=0.7, label=str(name))
+        x = dataset.position.sel(pantograph=name).values
+        inside = (x >= window[0]) & (x <= window[1])
+        ax.plot(x[inside], dataset.contact_force_filtered.sel(pantograph=name).values[inside], lw=0.7,
+                label=str(name))
     for zone in zones:
         shade = "C2" if zone["name"].startswith("overlap") else "C7"
         ax.axvspan(zone["start"], zone["end"], color=shade, alpha=0.25 if shade == "C2" else 0.15, lw=0)
     ax.set_xlabel("contact point x (m)")
     ax.set_ylabel("contact force (N)")
-    ax.set_title("Contact force along the line (filtered); overlaps in green, expansion joints in grey", fontsize=9)
+    ax.set_title("Contact force along the line (filtered, analysis window); overlaps in green, expansion joints in "
+                 "grey", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
     return save(fig, out_dir, "line_forces")
