@@ -159,6 +159,8 @@ class Stepper:
         """(n_k, Q): the left-out modes' deflection of part k under a unit load at each probe on it."""
         s, model, part = self.system, self._models[k], self._parts[k]
         loads = np.zeros((len(s.probe_x), part.model.n_dofs))
+        if not (self._probe_part == k).any():  # no probe on this part: no solve
+            return np.zeros((part.model.n_dofs, len(s.probe_x)))
         for q in np.flatnonzero(self._probe_part == k):
             np.add.at(loads[q], s.probe_dofs[q] - part.dof_offset, s.probe_weights[q])
         return np.ascontiguousarray(residual_columns(part.model, model.freqs, model.phi, loads).T)
