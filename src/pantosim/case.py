@@ -17,7 +17,16 @@ from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    create_model,
+    model_validator,
+)
 
 from . import presets
 from .errors import CaseError
@@ -163,27 +172,26 @@ class _BarKeys(_Strict):
 BAR_KEYS = tuple(_BarKeys.model_fields)
 
 
-class Section(_Strict):
-    """One anchor section of a line: its own bar from x = ``start`` (its first support, m) over
-    ``n_spans`` spans. Every other key is optional; an omitted one takes the ``[catenary]``
-    value. Positions inside the section (point masses, joints) are measured from its start."""
+def _section_model() -> type[_Strict]:
+    """``Section``: a ``start``, an optional ``seed``, and every bar key of ``_BarKeys``,
+    optional (an omitted one takes the ``[catenary]`` value), with the same constraints."""
+    def optional(field):
+        kind = Annotated[field.annotation, *field.metadata] if field.metadata else field.annotation
+        return kind | None, None
 
-    start: NonNegativeFloat  # m
-    span: PositiveFloat | None = None
-    n_spans: Annotated[Count, Field(ge=1)] | None = None
-    bending_stiffness: PositiveFloat | None = None
-    mass_per_length: PositiveFloat | None = None
-    element_length: PositiveFloat | None = None
-    ends: EndCondition | tuple[EndCondition, EndCondition] | None = None
-    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] | None = None
-    suspension: Suspension | None = None
-    point_masses: list[PointMasses] | None = None
-    joints: list[Joint] | None = None
-    wear: Wear | None = None
-    end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None
-    support_height_deviations: list[FiniteFloat] | None = None
-    support_height_std: NonNegativeFloat | None = None
-    seed: Annotated[Count, Field(lt=2**63)] | None = None  # default: derived from catenary.seed and the index
+    bar_keys = {name: optional(field) for name, field in _BarKeys.model_fields.items()}
+    return create_model(
+        "Section", __base__=_Strict, __doc__=(
+            "One anchor section of a line: its own bar from x = ``start`` (its first support, m) "
+            "over ``n_spans`` spans. Every other key is optional; an omitted one takes the "
+            "``[catenary]`` value. Positions inside the section (point masses, joints) are "
+            "measured from its start."),
+        start=(NonNegativeFloat, ...),  # m
+        seed=(Annotated[Count, Field(lt=2**63)] | None, None),  # default: derived from catenary.seed and the index
+        **bar_keys)
+
+
+Section = _section_model()
 
 
 # keys that set only heights (of the supports, or of the contact surface): bars that differ in

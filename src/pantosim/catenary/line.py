@@ -110,6 +110,14 @@ class Line:
         """Dynamic DOFs, weights (..., 4) and surface height at ``x`` of slot ``bar`` (absent:
         DOF 0, weight 0, ABSENT_HEIGHT), or of the lowest bar."""
         x = self._on_line(x)
+        if bar is None:  # each slot located once, the lower surface kept
+            slots = [self.geometry(x, slot) for slot in range(self.bars)]
+            if self.bars == 1:
+                return slots[0]
+            lower = slots[1][2] < slots[0][2]
+            if (np.minimum(slots[0][2], slots[1][2]) >= ABSENT_HEIGHT).any():
+                self._lowest(x)  # raises, naming the point under no bar
+            return tuple(np.where(lower[..., None] if a.ndim > x.ndim else lower, b, a) for a, b in zip(*slots))
         index = self.section_index(x, bar)
         dofs, weights = np.zeros((*x.shape, 4), dtype=np.int64), np.zeros((*x.shape, 4))
         height = np.full(x.shape, ABSENT_HEIGHT)

@@ -343,12 +343,12 @@ class Stepper:
     def _run(self, chunk: Chunk, kind: str, *, timed: bool) -> ChunkOutputs:
         """The chunk in segments of constant live parts."""
         near, live = self._live(chunk)
-        cuts = [0, *(np.flatnonzero((live[1:] != live[:-1]).any(axis=1)) + 1), chunk.size]
+        runs = _runs(live)
         outputs = []
-        for a, b in zip(cuts[:-1], cuts[1:]):
+        for a, b in runs:
             parts = tuple(int(k) for k in near[live[a]])
             self.info["parts_live_max"] = max(self.info["parts_live_max"], len(parts))
-            outputs.append(self._run_group(chunk if len(cuts) == 2 else chunk.steps(a, b), self._group(parts),
+            outputs.append(self._run_group(chunk if len(runs) == 1 else chunk.steps(a, b), self._group(parts),
                                            kind, timed))
         if len(outputs) == 1:
             return outputs[0]
@@ -370,9 +370,7 @@ class Stepper:
         state = self._kernel_state(group)
         # one kernel call per stretch over which every row keeps its modes (a row moves onto
         # another part, or off every bar, a few times per section)
-        cuts = [0, *(np.flatnonzero((lo[1:] != lo[:-1]).any(axis=1) | (hi[1:] != hi[:-1]).any(axis=1)) + 1),
-                chunk.size]
-        for a, b in zip(cuts[:-1], cuts[1:]):
+        for a, b in _runs(np.concatenate([lo, hi], axis=1)):
             _kernel.clear_moved_rows(group.work, lo[a], hi[a])
             rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, row_dofs[a:b], chunk.row_weights[a:b],
                                 chunk.row_surface[a:b], self_residual[a:b], lo[a], hi[a])
@@ -410,6 +408,12 @@ class Stepper:
                 a[...] = b
         for a, b in zip(self._state[1:], state[1:]):
             a[...] = b
+
+
+def _runs(rows: np.ndarray) -> list[tuple[int, int]]:
+    """(first, end) of each run of equal consecutive rows of ``rows`` (n, k)."""
+    cuts = [0, *(np.flatnonzero((rows[1:] != rows[:-1]).any(axis=1)) + 1), len(rows)]
+    return list(zip(cuts[:-1], cuts[1:]))
 
 
 def _modal_model(catenary, freqs, phi, free_supports):
