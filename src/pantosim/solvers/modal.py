@@ -286,16 +286,20 @@ class Stepper:
                           np.ones(self.system.rows.count, dtype=np.bool_))
 
     def _kernel_state(self, group: _Group) -> _kernel.State:
+        """The kernel's state of a group: the parts' arrays joined (one part's are its own)."""
         parts = [self._state.parts[k] for k in group.parts]
         st = self._state
 
         def joined(name):
-            return np.concatenate([getattr(part, name) for part in parts])
+            return getattr(parts[0], name) if len(parts) == 1 else np.concatenate([getattr(p, name) for p in parts])
 
         return _kernel.State(joined("eta"), joined("deta"), joined("ddeta"), st.q, st.dq, st.ddq, joined("fprev"),
                              st.qload_prev, st.active, joined("support_max"))
 
     def _keep_state(self, group: _Group, state: _kernel.State) -> None:
+        """Copy a group's joined state back into its parts (one part's arrays were its own)."""
+        if len(group.parts) == 1:
+            return
         j = c = 0
         for k in group.parts:
             part = self._state.parts[k]
