@@ -86,7 +86,7 @@ def footprint(case, solver: str | None = None) -> Footprint:
         live = 0 if size["sections"] == 1 else LIVE_SECTIONS
         eigen = 4 * n_k * n_k if n_k <= DENSE_LIMIT else 4 * n_k * m_k + 12 * n_k  # dense eigh, or Lanczos
         band = min(BAND_ENTRIES, n_k * (2 * n_k - 1))  # the residual flexibility's band, at most its cap
-        kept = (distinct + live) * (n_k * m_k + band)  # the stack holds each DOF's own bar's modes
+        kept = (distinct + live**2) * n_k * m_k + (distinct + live) * band  # the stack is block-diagonal
         mesh += max(eigen, n_k * m_k + band + SOLVE_BLOCK * n_k) + kept
         fixed = (distinct + live**2) * (2 * n_k + m_k) * s_k  # residual and modes at the supports
     else:

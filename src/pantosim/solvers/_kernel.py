@@ -42,8 +42,7 @@ class Coefficients(NamedTuple):
 class Modes(NamedTuple):
     """The catenary in modes, and the static flexibility G of the modes left out."""
 
-    phi: np.ndarray  # (n_dofs, m_part) mass-normalised shapes of each DOF's own part: mode lo + k of
-    #                  the stack at DOF d is phi[d, k], lo .. hi − 1 being the modes of d's part
+    phi: np.ndarray  # (n_dofs, m) mass-normalised shapes (of a stack of parts: block-diagonal)
     inv_s: np.ndarray  # (m,) inverse of the diagonal effective stiffness
     omega2: np.ndarray  # (m,) ω², 1/s²
     cmod: np.ndarray  # (m,) modal damping, 1/s
@@ -82,8 +81,7 @@ class Loads(NamedTuple):
     surface: np.ndarray  # (n, F) m, contact-surface height at rest under each force
     pantograph: np.ndarray  # (n, d) N
     pantograph_response: np.ndarray  # (n, d) m: weight·inv_sp·pantograph, the loads' share of qfree
-    mode_lo: np.ndarray  # (n, F) int: the modes of the part under each force, as for rows
-    mode_hi: np.ndarray  # (n, F) int
+    mode_hi: np.ndarray  # (n, F) int: the end of the modes of the part under each force
 
 
 class Fixed(NamedTuple):
@@ -149,22 +147,21 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi):
-    """out[row, lo:hi] = the mode shapes at point ``point`` of step ``i``, known to be zero
-    outside modes lo .. hi − 1 (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s
-    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass).
-    Indices are unsigned or counted from 0, so that numba knows they are not negative: a
-    wraparound test per access kept LLVM from vectorising the loop (and views instead cost two
-    atomic reference counts each)."""
+def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, hi):
+    """out[row, :hi] = the mode shapes at point ``point`` of step ``i``, known to be zero from
+    mode hi on (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s and, if
+    prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass). The loop
+    starts at mode 0 even for a later part's row, whose shapes are zero before its modes:
+    numba then knows the indices are not negative, and LLVM vectorises the loop (an offset
+    loop, with a wraparound test per access or unsigned indices, was a fifth slower here)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
     before = max(prev, 0)
     dot = 0.0
     self_ = 0.0
     cross = 0.0
-    for k in range(hi - lo):  # prev is loop-invariant: LLVM unswitches the branch
-        j = np.uint64(lo + k)
-        shape = w0 * phi[d0, k] + w1 * phi[d1, k] + w2 * phi[d2, k] + w3 * phi[d3, k]
+    for j in range(hi):  # prev is loop-invariant: LLVM unswitches the branch
+        shape = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
         out[row, j] = shape
         dot += shape * free[j]
         scaled = shape * inv_s[j]
@@ -225,7 +222,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
-    fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_lo, force_hi = loads
+    fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_hi = loads
     probe_rows, probe_lo, probe_hi, probe_res, support_rows, support_lo, support_hi, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
@@ -257,8 +254,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for f in range(n_f):
                 for j in range(m):  # forces are few: clear the whole row rather than track its part
                     shapes[n_r + f, j] = 0.0
-                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, force_lo[i, f],
-                           force_hi[i, f])
+                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, force_hi[i, f])
                 value = fvalues[i, f]
                 for j in range(m):
                     fnew[j] += value * shapes[n_r + f, j]
@@ -280,8 +276,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
         for r in range(n_r):
-            lo, hi = mode_lo[r], mode_hi[r]
-            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, lo, hi)
+            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_hi[r])
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
@@ -295,10 +290,9 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
                 total = 0.0
-                a, b = max(mode_lo[r], mode_lo[s]), min(mode_hi[r], mode_hi[s])
-                for k in range(b - a):
-                    j = np.uint64(a + k)
-                    total += shapes[r, j] * shapes[s, j] * inv_s[j]
+                if _same_part(mode_lo, mode_hi, r, s):  # else the shapes share no mode
+                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
+                        total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
                 same = _same_part(mode_lo, mode_hi, r, s)
@@ -333,9 +327,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     row1 = r
                 else:
                     c = mult[r]
-                    a = mode_lo[r]
-                    for k in range(mode_hi[r] - a):
-                        j = np.uint64(a + k)
+                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
                         free[j] -= inv_s[j] * shapes[r, j] * c
         c0 = mult[row0] if row0 >= 0 else 0.0
         c1 = mult[row1] if row1 >= 0 else 0.0

@@ -173,9 +173,8 @@ class Stepper:
         return group
 
     def _stack(self, parts: tuple[int, ...]) -> _Group:
-        """The group of ``parts``: their shapes one part after another along the DOFs (each DOF
-        keeps its own part's modes, read from the part's first mode on), bands, and the modes
-        and residual flexibility at the supports and probes, block-diagonal. Groups of the same
+        """The group of ``parts``: their shapes, bands, and the modes and residual flexibility
+        at the supports and probes, stacked block-diagonal (bands one after another). Groups of the same
         parts' models without probes (a line of identical sections) share their arrays."""
         models = [self._models[k] for k in parts]
         probed = bool(np.isin(self._probe_part, parts).any())
@@ -209,8 +208,8 @@ class Stepper:
         half = max(model.band.shape[1] // 2 for model in models)
         if len(parts) == 1:  # one part: its own arrays, no copy
             phi, band = models[0].phi, models[0].band
-        else:  # every entry is written below (a smaller part's shapes padded with zeros)
-            phi = np.empty((n, max(counts)))
+        else:  # block-diagonal shapes (see _kernel._shape_row); every band entry is written below
+            phi = np.zeros((n, sum(counts)))
             band = np.empty((n, 2 * half + 1))
         m_part = max(counts)
         support_rows, support_res = np.zeros((sum(supports), m_part)), np.zeros((n, sum(supports)))
@@ -223,8 +222,7 @@ class Stepper:
         for k, model, size, count, n_s in zip(parts, models, sizes, counts, supports):
             dofs = slice(d, d + size)
             if len(parts) > 1:
-                phi[dofs, :count] = model.phi
-                phi[dofs, count:] = 0.0
+                phi[dofs, j:j + count] = model.phi
                 h = model.band.shape[1] // 2
                 band[dofs, half - h:half + h + 1] = model.band
                 band[dofs, :half - h] = band[dofs, half + h + 1:] = 0.0
@@ -367,7 +365,7 @@ class Stepper:
                                                group.fixed.support_residual.shape[1], len(s.probe_x))
         out = ChunkOutputs.allocate(chunk.size, n_r, len(s.moving_forces), len(s.probe_x))
         row_dofs, lo, hi = self._in_group(group, chunk.row_dofs, chunk.row_weights)
-        force_dofs, force_lo, force_hi = self._in_group(group, chunk.force_dofs, chunk.force_weights)
+        force_dofs, _, force_hi = self._in_group(group, chunk.force_dofs, chunk.force_weights)
         self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
         _kernel.residual_diagonal(group.band, row_dofs, chunk.row_weights, self_residual)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
@@ -380,7 +378,7 @@ class Stepper:
                                 chunk.row_surface[a:b], self_residual[a:b], lo[a], hi[a])
             loads = _kernel.Loads(force_dofs[a:b], chunk.force_weights[a:b], chunk.force_values[a:b],
                                   chunk.force_surface[a:b], chunk.pantograph_load[a:b], response[a:b],
-                                  force_lo[a:b], force_hi[a:b])
+                                  force_hi[a:b])
             started = time.perf_counter()
             failed = _kernel.run_steps(chunk.first + a, coef, modes, chain, rows, loads, group.fixed, state,
                                        ChunkOutputs(*(array[a:b] for array in out)), group.work)
