@@ -130,6 +130,20 @@ def test_modal_and_direct_agree_on_three_sections_with_overlaps():
     assert np.abs(force_m - force_d).max() <= 0.02 * force_d.max()
 
 
+def test_rows_off_every_bar_are_left_out_without_changing_any_output():
+    # off the overlaps the modal kernel leaves out each strip's row on the absent bar; the head,
+    # the wire under it and a moving force's wire height must still match the direct solver,
+    # which steps every row throughout
+    pantographs = [{"name": "leading", "preset": "DSA380", "uplift": {"static": 90.0}},
+                   {"name": "load", "model": "force", "offset": -10.0, "uplift": {"static": 120.0}}]
+    case = make_case(three_sections(), pantographs, {"speed_kmh": 100.0, "skip_spans": 1, "dt": 1e-4})
+    modal, direct = simulate(case, solver="modal").dataset, simulate(case, solver="direct").dataset
+    for name, rows in (("head_displacement", [0]), ("wire_height", [0, 1])):  # the moving force has no head
+        a, b = modal[name].values[rows], direct[name].values[rows]
+        assert np.isfinite(a).all() and np.abs(a).max() < 1.0, name  # no row's absent surface leaks in
+        assert np.abs(a - b).max() <= 0.02 * np.abs(b - b.mean(axis=1, keepdims=True)).max(), name
+
+
 def test_replicate_seeds_reproduce_exactly_and_differ_per_section():
     def heights(seed):
         line = build_catenary(make_case(three_sections(seed=seed), PANTOGRAPH, {"speed_kmh": 100.0}).catenary)

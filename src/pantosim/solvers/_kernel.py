@@ -120,8 +120,8 @@ class Work(NamedTuple):
     free: np.ndarray
     fnew: np.ndarray
     shapes: np.ndarray  # (max(1, R + F), m); row r is zero outside modes shape_lo[r] .. shape_hi[r] − 1
-    shape_lo: np.ndarray  # (R,) int: the modes the rows had in the last call (see ``clear_moved_rows``)
-    shape_hi: np.ndarray  # (R,) int
+    shape_lo: np.ndarray  # (R + F,) int: the modes each shapes row had in the last call (``clear_moved_rows``)
+    shape_hi: np.ndarray  # (R + F,) int
     qpred: np.ndarray
     qvpred: np.ndarray
     qfree: np.ndarray
@@ -138,12 +138,21 @@ class Work(NamedTuple):
 
 
 def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int) -> Work:
+    """Scratch for calls of up to ``n_rows`` contact rows (``with_rows`` narrows it to fewer)."""
     r = n_rows
     return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
-                np.zeros(r, dtype=np.int64), np.zeros(r, dtype=np.int64),
+                np.zeros(r + n_forces, dtype=np.int64), np.zeros(r + n_forces, dtype=np.int64),
                 np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
                 np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
                 np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, m)))
+
+
+def with_rows(work: Work, n_rows: int) -> Work:
+    """``work`` for a call of ``n_rows`` contact rows: the per-row scratch of that size, the
+    shapes and the support and probe batches shared."""
+    r = n_rows
+    return work._replace(h=np.zeros((r, r)), d0=np.zeros(r), mult=np.zeros(r), gap=np.zeros(r), kappa=np.zeros(r),
+                         force=np.zeros(r), lcp=np.zeros((r, r + 1)))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -568,9 +577,10 @@ def regroup(dofs, weights, dof_part, dof_shift, mode_start, mode_stop, out, lo, 
 
 @njit(cache=True)
 def clear_moved_rows(work, mode_lo, mode_hi):
-    """Before a call whose rows have modes mode_lo .. mode_hi − 1 (R,): clear the old modes of
-    the rows whose modes changed (onto another part, or none), so that each shapes row stays
-    zero outside its modes. (A test per step inside the loop slowed it by a third.)"""
+    """Before a call whose shapes rows (its contact rows, then its moving forces) have modes
+    mode_lo .. mode_hi − 1 (R + F,): clear the old modes of the shapes rows whose modes changed
+    (a row onto another part, or none; a force's row holds every mode), so that each stays zero
+    outside its modes. (A test per step inside the loop slowed it by a third.)"""
     shapes, shape_lo, shape_hi = work.shapes, work.shape_lo, work.shape_hi
     for r in range(shape_lo.shape[0]):
         if mode_lo[r] != shape_lo[r] or mode_hi[r] != shape_hi[r]:

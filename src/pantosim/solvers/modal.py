@@ -24,12 +24,13 @@ from __future__ import annotations
 
 import copy
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
 from ..cache import cached, fingerprint
+from ..catenary.interface import ABSENT_HEIGHT
 from ..errors import CaseError, SimulationDiverged
 from ..integrators import Newmark
 from ..modes import catenary_modes, residual_band, residual_columns
@@ -88,6 +89,7 @@ class _Group:
     fixed: _kernel.Fixed
     operators: dict  # "dynamic" and "static" kernel operators, made on first use
     work: _kernel.Work | None = None
+    scratch: dict = field(default_factory=dict)  # the work narrowed to each count of stepped rows
 
 
 class _PartState(NamedTuple):
@@ -359,11 +361,11 @@ class Stepper:
     def _run_group(self, chunk: Chunk, group: _Group, kind: str, timed: bool) -> ChunkOutputs:
         coef, modes, chain = self._operators(group, kind)
         s = self.system
-        n_r = s.rows.count
+        n_r, n_f = s.rows.count, len(s.moving_forces)
         if group.work is None:
-            group.work = _kernel.allocate_work(len(group.omega2), s.chain_dofs, n_r, len(s.moving_forces),
+            group.work = _kernel.allocate_work(len(group.omega2), s.chain_dofs, n_r, n_f,
                                                group.fixed.support_residual.shape[1], len(s.probe_x))
-        out = ChunkOutputs.allocate(chunk.size, n_r, len(s.moving_forces), len(s.probe_x))
+        out = ChunkOutputs.allocate(chunk.size, n_r, n_f, len(s.probe_x))
         row_dofs, lo, hi = self._in_group(group, chunk.row_dofs, chunk.row_weights)
         force_dofs, _, force_hi = self._in_group(group, chunk.force_dofs, chunk.force_weights)
         self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
@@ -371,25 +373,45 @@ class Stepper:
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         state = self._kernel_state(group)
         # one kernel call per stretch over which every row keeps its modes (a row moves onto
-        # another part, or off every bar, a few times per section)
+        # another part, or off every bar, a few times per section), with the rows off every bar left out
         for a, b in _runs(np.concatenate([lo, hi], axis=1)):
-            _kernel.clear_moved_rows(group.work, lo[a], hi[a])
-            rows = _kernel.Rows(s.rows.collector, s.rows.stiffness, row_dofs[a:b], chunk.row_weights[a:b],
-                                chunk.row_surface[a:b], self_residual[a:b], lo[a], hi[a])
+            stepped, absent, head_row = _stepped_rows(chunk.row_surface[a:b], lo[a], hi[a], s.rows.collector)
+            # the shapes rows: the stepped rows' modes, then the forces' (all), the rest none
+            shape_lo, shape_hi = np.zeros(n_r + n_f, dtype=np.int64), np.zeros(n_r + n_f, dtype=np.int64)
+            shape_lo[:len(stepped)], shape_hi[:len(stepped)] = lo[a, stepped], hi[a, stepped]
+            shape_hi[len(stepped):len(stepped) + n_f] = len(group.omega2)
+            _kernel.clear_moved_rows(group.work, shape_lo, shape_hi)
+            rows = _kernel.Rows(s.rows.collector[stepped], s.rows.stiffness[stepped], row_dofs[a:b, stepped],
+                                chunk.row_weights[a:b, stepped], chunk.row_surface[a:b, stepped],
+                                self_residual[a:b, stepped], lo[a, stepped], hi[a, stepped])
             loads = _kernel.Loads(force_dofs[a:b], chunk.force_weights[a:b], chunk.force_values[a:b],
                                   chunk.force_surface[a:b], chunk.pantograph_load[a:b], response[a:b],
                                   force_hi[a:b])
+            call_out = ChunkOutputs(np.empty((b - a, len(stepped))), np.empty((b - a, len(stepped))),
+                                    out.force_wire[a:b], out.probe[a:b])
+            active = state.active[stepped]
             started = time.perf_counter()
-            failed = _kernel.run_steps(chunk.first + a, coef, modes, chain, rows, loads, group.fixed, state,
-                                       ChunkOutputs(*(array[a:b] for array in out)), group.work)
+            failed = _kernel.run_steps(chunk.first + a, coef, modes, chain, rows, loads, group.fixed,
+                                       state._replace(active=active), call_out, self._work(group, len(stepped)))
             if timed:
                 self.info["loop_time_s"] += time.perf_counter() - started
+            state.active[stepped] = active
+            out.gap[a:b, stepped], out.collector[a:b, stepped] = call_out.gap, call_out.collector
+            # a row off every bar: its head is where the head's stepped row has it, its surface far above
+            out.collector[a:b, absent] = call_out.collector[:, head_row]
+            out.gap[a:b, absent] = out.collector[a:b, absent] - chunk.row_surface[a:b, absent]
             if failed >= 0:
                 self._keep_state(group, state)
                 raise SimulationDiverged(float(chunk.time[a + failed]), float(chunk.train_x[a + failed]),
                                          "non-finite or runaway contact gap in the modal solver")
         self._keep_state(group, state)
         return out
+
+    def _work(self, group: _Group, n_rows: int) -> _kernel.Work:
+        """The group's kernel scratch for a call of ``n_rows`` rows (made once per row count)."""
+        if n_rows not in group.scratch:
+            group.scratch[n_rows] = _kernel.with_rows(group.work, n_rows)
+        return group.scratch[n_rows]
 
     def _in_group(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
         """Points' DOFs renumbered into the group's stack, and each point's mode range there."""
@@ -410,6 +432,19 @@ class Stepper:
                 a[...] = b
         for a, b in zip(self._state[1:], state[1:]):
             a[...] = b
+
+
+def _stepped_rows(surface: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector: np.ndarray):
+    """Which rows a kernel call steps, over steps whose surfaces are ``surface`` (n, R) and whose
+    rows keep modes lo .. hi − 1 (R,): all but those off every bar throughout (no weight, the
+    absent surface far above the head: they carry nothing) that share their head with a stepped
+    row. Returns the stepped rows, the others, and for each other the position among the stepped
+    of a row on its head."""
+    off = (lo == hi) & (surface >= ABSENT_HEIGHT).all(axis=0) & (collector >= 0)
+    off &= np.isin(collector, collector[~off])
+    stepped, absent = np.flatnonzero(~off), np.flatnonzero(off)
+    head_row = np.array([np.flatnonzero(collector[stepped] == collector[r])[0] for r in absent], dtype=np.int64)
+    return stepped, absent, head_row
 
 
 def _runs(rows: np.ndarray) -> list[tuple[int, int]]:
