@@ -156,27 +156,27 @@ def with_rows(work: Work, n_rows: int) -> Work:
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, hi):
-    """out[row, :hi] = the mode shapes at point ``point`` of step ``i``, known to be zero from
-    mode hi on (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s and, if
-    prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass). The loop
-    starts at mode 0 even for a later part's row, whose shapes are zero before its modes:
-    numba then knows the indices are not negative, and LLVM vectorises the loop (an offset
-    loop, with a wraparound test per access or unsigned indices, was a fifth slower here)."""
+def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi):
+    """out[row, lo:hi] = the mode shapes at point ``point`` of step ``i``, known to be zero
+    outside modes lo .. hi − 1 (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s
+    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
-    before = max(prev, 0)
+    # views from mode lo: every loop index then starts at 0, which LLVM vectorises
+    p0, p1, p2, p3 = phi[d0, lo:hi], phi[d1, lo:hi], phi[d2, lo:hi], phi[d3, lo:hi]
+    o, f, s = out[row, lo:hi], free[lo:hi], inv_s[lo:hi]
+    before = out[max(prev, 0), lo:hi]
     dot = 0.0
     self_ = 0.0
     cross = 0.0
-    for j in range(hi):  # prev is loop-invariant: LLVM unswitches the branch
-        shape = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
-        out[row, j] = shape
-        dot += shape * free[j]
-        scaled = shape * inv_s[j]
+    for j in range(hi - lo):  # prev is loop-invariant: LLVM unswitches the branch
+        shape = w0 * p0[j] + w1 * p1[j] + w2 * p2[j] + w3 * p3[j]
+        o[j] = shape
+        dot += shape * f[j]
+        scaled = shape * s[j]
         self_ += shape * scaled
         if prev >= 0:
-            cross += out[before, j] * scaled
+            cross += before[j] * scaled
     return dot, self_, cross
 
 
@@ -263,7 +263,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for f in range(n_f):
                 for j in range(m):  # forces are few: clear the whole row rather than track its part
                     shapes[n_r + f, j] = 0.0
-                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, force_hi[i, f])
+                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, 0, force_hi[i, f])
                 value = fvalues[i, f]
                 for j in range(m):
                     fnew[j] += value * shapes[n_r + f, j]
@@ -285,7 +285,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
         for r in range(n_r):
-            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_hi[r])
+            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_lo[r], mode_hi[r])
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
@@ -300,7 +300,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for s in range(r + 2, n_r):
                 total = 0.0
                 if _same_part(mode_lo, mode_hi, r, s):  # else the shapes share no mode
-                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
+                    for j in range(mode_lo[r], mode_hi[r]):
                         total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
@@ -336,7 +336,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     row1 = r
                 else:
                     c = mult[r]
-                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
+                    for j in range(mode_lo[r], mode_hi[r]):
                         free[j] -= inv_s[j] * shapes[r, j] * c
         c0 = mult[row0] if row0 >= 0 else 0.0
         c1 = mult[row1] if row1 >= 0 else 0.0
