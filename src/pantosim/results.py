@@ -161,18 +161,23 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         filtered = force.copy()
 
     x0, x1 = case.window
-    in_window = (position >= x0) & (position <= x1)
-    def statistics(row: int, inside: np.ndarray) -> dict:
-        if inside.any():
-            return force_statistics(force[row, inside], filtered[row, inside])
+
+    reached = np.maximum.accumulate(position, axis=1)  # the train only moves forward (to rounding)
+
+    def statistics(row: int, start: float, end: float) -> dict:
+        """The statistics of pantograph ``row`` over the steps at which it lies in [start, end]
+        (one run of steps)."""
+        first = np.searchsorted(reached[row], start, side="left")
+        stop = np.searchsorted(reached[row], end, side="right")
+        if stop > first:
+            return force_statistics(force[row, first:stop], filtered[row, first:stop])
         # a partial result (Simulator.result before the window), or a zone not reached: none yet
         return dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
 
-    pantographs = [{"name": name, "model": panto.model, **statistics(row, in_window[row])}
+    pantographs = [{"name": name, "model": panto.model, **statistics(row, x0, x1)}
                    for row, (name, panto) in enumerate(zip(names, case.pantographs))]
     zones = [{"name": zone.name, "start": zone.start, "end": zone.end,
-              "pantographs": [{"name": name, **statistics(row, (position[row] >= zone.start)
-                                                          & (position[row] <= zone.end))}
+              "pantographs": [{"name": name, **statistics(row, zone.start, zone.end)}
                               for row, name in enumerate(names)]}
              for zone in case.zones]
     supports = system.catenary.support_x

@@ -1,23 +1,28 @@
 """A line of anchor sections: independent bars in order along x, consecutive ones overlapping.
 
-Each section is its own bar model (any catenary model with ``parts`` of one), placed at its
-start x. The line's dynamic DOFs are the sections' one after another, so its matrices are block
-diagonal: the sections are coupled only through the pantographs that touch them. At most two
-bars cover any point (the case forbids more), so the bars fall into two slots, sections 1, 3,
-5, ... and sections 2, 4, 6, ...: a contact row belongs to one slot (``bar`` 0 or 1) and
-touches whichever section of its slot is over it, or nothing (weights 0, a surface at
-ABSENT_HEIGHT, so its gap is never positive). Without a bar argument, a point means the lowest
-contact surface over it (the one a head at rest would touch): probes, moving forces and the
+Each section is its own bar model on a 1-D Hermite mesh (``nodes``, ``dynamic_index``,
+``static_profile``, ``irregularity``, and ``parts`` of one), placed at its start x. The line's
+dynamic DOFs are the sections' one after another, so its matrices are block diagonal: the
+sections are coupled only through the pantographs that touch them. At most two bars cover any
+point (the case forbids more), so the bars fall into two slots, sections 1, 3, 5, ... and
+sections 2, 4, 6, ...: a contact row belongs to one slot (``bar`` 0 or 1) and touches whichever
+section of its slot is over it, or nothing (weights 0, a surface at ABSENT_HEIGHT, so its gap is
+never positive). A slot's sections are located as one mesh whose elements between them belong
+to no section. Without a bar argument, a point means the lowest contact surface over it (the
+one a head at rest would touch): probes, moving forces and the
 working height use that.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
 
+from ._mesh import hermite_points, tracks
 from .interface import ABSENT_HEIGHT, FixedRows, OutsideStructure, Part
 
 
@@ -66,26 +71,60 @@ class Line:
         """The section of slot ``bar`` over each x (−1: none); without ``bar``, the section of
         the lowest contact surface there."""
         x = self._on_line(x)
-        if bar is None:
-            return self._lowest(x)
-        index = np.full(x.shape, -1, dtype=np.int64)
-        own = np.arange(bar, len(self.sections), 2)
-        if len(own):
-            k = np.clip(np.searchsorted(self.starts[own], x, side="right") - 1, 0, len(own) - 1)
-            inside = (x >= self.starts[own][k]) & (x <= self.ends[own][k])
-            index[inside] = own[k[inside]]
-        return index
+        return self._lowest(x, "section")[0] if bar is None else self._slot(x, bar).section
 
-    def _lowest(self, x: np.ndarray) -> np.ndarray:
-        """The section with the lowest contact surface over each x (overlaps: the bar a head
-        at rest touches)."""
-        slots = [self.section_index(x, bar) for bar in range(self.bars)]
-        heights = [self._gather(x, index, "surface_height", ABSENT_HEIGHT) for index in slots]
-        index = slots[0] if self.bars == 1 else np.where(heights[1] < heights[0], slots[1], slots[0])
-        if (index < 0).any():
-            bad = x[index < 0].flat[0]
-            raise OutsideStructure(f"x = {bad:g} m lies under no bar of the line")
-        return index
+    @cached_property
+    def _slot_meshes(self) -> list[_SlotMesh]:
+        """Each slot's sections as one mesh in line x and line DOFs, the stretches between them
+        (and before and after them, to a metre past the line's ends) gaps owned by no section."""
+        x0, x1 = self.extent
+        meshes = []
+        for bar in range(self.bars):
+            nodes, owner, dofs, profile = [[x0 - 1.0]], [], [np.full(2, -1)], [np.zeros(2)]
+            for k in range(bar, len(self.sections), 2):
+                section = self.sections[k]
+                nodes.append(section.nodes + self.starts[k])
+                owner += [[-1], np.full(len(section.nodes) - 1, k)]  # the gap before it, then its elements
+                dofs.append(np.where(section.dynamic_index >= 0, section.dynamic_index + self.offsets[k], -1))
+                profile.append(section.static_profile)
+            nodes.append([x1 + 1.0])
+            owner.append([-1])
+            dofs.append(np.full(2, -1))
+            profile.append(np.zeros(2))
+            meshes.append(_SlotMesh(*(np.concatenate(parts).astype(kind) for parts, kind in
+                                      ((nodes, float), (owner, np.int64), (dofs, np.int64), (profile, float)))))
+        return meshes
+
+    def _slot(self, x: np.ndarray, bar: int) -> _Points:
+        """The points ``x`` (on the line) on slot ``bar``: one compiled pass over the slot's
+        mesh, then each section's irregularities where it is."""
+        mesh = self._slot_meshes[bar]
+        flat = np.ascontiguousarray(x.ravel())
+        index, static = np.empty(flat.size, dtype=np.int64), np.empty(flat.size)
+        dofs, weights = np.empty((flat.size, 4), dtype=np.int64), np.empty((flat.size, 4))
+        # x is on the line, so on the slot's mesh
+        hermite_points(mesh.nodes, mesh.owner, mesh.dynamic_index, mesh.profile, ABSENT_HEIGHT, flat, tracks(x), dofs,
+                       weights, static, index)
+        irregularity = np.zeros(flat.size)
+        for k, here in _by_section(index):
+            irregularity[here] = self.sections[k].irregularity(flat[here] - self.starts[k])
+        return _Points(index.reshape(x.shape), dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)),
+                       static.reshape(x.shape), irregularity.reshape(x.shape))
+
+    def _lowest(self, x: np.ndarray, *fields: str) -> tuple:
+        """``fields`` of ``_Points`` at ``x`` (on the line) on the lowest contact surface over
+        each (overlaps: the bar a head at rest touches); only these are picked between the slots."""
+        slots = [self._slot(x, bar) for bar in range(self.bars)]
+        section = slots[0].section
+        if self.bars == 2:
+            lower = slots[1].surface < slots[0].surface
+            section = np.where(lower, slots[1].section, section)
+        if (section < 0).any():
+            raise OutsideStructure(f"x = {x[section < 0].flat[0]:g} m lies under no bar of the line")
+        if self.bars == 1:
+            return tuple(getattr(slots[0], name) for name in fields)
+        return tuple(np.where(lower[..., None] if a.ndim > x.ndim else lower, b, a)
+                     for a, b in ((getattr(slot, name) for slot in slots) for name in fields))
 
     def _on_line(self, x) -> np.ndarray:
         """``x`` as floats, clipped onto the line within rounding (as a bar's mesh takes its
@@ -98,33 +137,15 @@ class Line:
             raise OutsideStructure(f"x = {x[outside].flat[0]:g} m lies off the line [{x0:g}, {x1:g}] m")
         return np.clip(x, x0, x1)
 
-    def _gather(self, x: np.ndarray, index: np.ndarray, method: str, fill: float) -> np.ndarray:
-        """A per-point quantity of the sections in ``index`` (``fill`` where −1)."""
-        out = np.full(x.shape, fill)
-        for k, here in _by_section(index):
-            out[here] = getattr(self.sections[k], method)(x[here] - self.starts[k])
-        return out
-
     # ------------------------------------------------------------------ the Catenary interface
     def geometry(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Dynamic DOFs, weights (..., 4) and surface height at ``x`` of slot ``bar`` (absent:
         DOF 0, weight 0, ABSENT_HEIGHT), or of the lowest bar."""
         x = self._on_line(x)
-        if bar is None:  # each slot located once, the lower surface kept
-            slots = [self.geometry(x, slot) for slot in range(self.bars)]
-            if self.bars == 1:
-                return slots[0]
-            lower = slots[1][2] < slots[0][2]
-            if (np.minimum(slots[0][2], slots[1][2]) >= ABSENT_HEIGHT).any():
-                self._lowest(x)  # raises, naming the point under no bar
-            return tuple(np.where(lower[..., None] if a.ndim > x.ndim else lower, b, a) for a, b in zip(*slots))
-        index = self.section_index(x, bar)
-        dofs, weights = np.zeros((*x.shape, 4), dtype=np.int64), np.zeros((*x.shape, 4))
-        height = np.full(x.shape, ABSENT_HEIGHT)
-        for k, here in _by_section(index):
-            d, w, h = self.sections[k].geometry(x[here] - self.starts[k])
-            dofs[here], weights[here], height[here] = d + self.offsets[k], w, h
-        return dofs, weights, height
+        if bar is None:
+            return self._lowest(x, "dofs", "weights", "surface")
+        points = self._slot(x, bar)
+        return points.dofs, points.weights, points.surface
 
     def locate(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         dofs, weights, _ = self.geometry(x, bar)
@@ -134,12 +155,36 @@ class Line:
         return self.geometry(x)[2]
 
     def static_height(self, x: np.ndarray) -> np.ndarray:
-        x = self._on_line(x)
-        return self._gather(x, self._lowest(x), "static_height", ABSENT_HEIGHT)
+        return self._lowest(self._on_line(x), "static")[0]
 
     def irregularity(self, x: np.ndarray) -> np.ndarray:
-        x = self._on_line(x)
-        return self._gather(x, self._lowest(x), "irregularity", 0.0)
+        return self._lowest(self._on_line(x), "irregularity")[0]
+
+
+class _Points(NamedTuple):
+    """Points on a slot's bars, or on the lowest bar: the section (−1: none), dynamic DOFs and
+    weights (..., 4), and the static height and irregularity of the contact surface (m;
+    ABSENT_HEIGHT and 0 where no bar is)."""
+
+    section: np.ndarray
+    dofs: np.ndarray
+    weights: np.ndarray
+    static: np.ndarray
+    irregularity: np.ndarray
+
+    @property
+    def surface(self) -> np.ndarray:
+        return self.static + self.irregularity
+
+
+class _SlotMesh(NamedTuple):
+    """A slot's sections on one mesh: node x (m), the section of each element (−1: a gap), and
+    the line's dynamic DOF (−1: held) and the static profile of each full nodal DOF."""
+
+    nodes: np.ndarray
+    owner: np.ndarray
+    dynamic_index: np.ndarray
+    profile: np.ndarray
 
 
 def _by_section(index: np.ndarray):

@@ -23,7 +23,7 @@ from scipy.sparse.linalg import splu
 from ..case import HEIGHT_KEYS
 from ..irregularity import end_ramp, wear_profile
 from . import beam
-from ._mesh import hermite_locate, hermite_points
+from ._mesh import hermite_locate, hermite_points, tracks
 from .interface import FixedRows, OutsideStructure, Part
 
 
@@ -124,6 +124,11 @@ class RigidCatenaryModel:
                                                                        len(_joint_positions(joint, self.length)))
                 if joint.misalignment_std > 0 else None for i, joint in enumerate(self.params.joints)]
 
+    @cached_property
+    def element_owner(self) -> np.ndarray:
+        """The part each element belongs to (every one to part 0: one bar, no gaps)."""
+        return np.zeros(len(self.nodes) - 1, dtype=np.int64)
+
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Height of the contact surface at rest: static profile plus irregularities, m."""
         return self.geometry(x)[2]
@@ -138,7 +143,8 @@ class RigidCatenaryModel:
         x = np.asarray(x, dtype=float)
         flat = np.ascontiguousarray(x.ravel())
         dofs, weights, height = np.empty((flat.size, 4), dtype=np.int64), np.empty((flat.size, 4)), np.empty(flat.size)
-        _check_on_bar(hermite_points(self.nodes, self.dynamic_index, self.static_profile, flat, dofs, weights, height),
+        _check_on_bar(hermite_points(self.nodes, self.element_owner, self.dynamic_index, self.static_profile, np.nan,
+                                     flat, tracks(x), dofs, weights, height, np.empty(flat.size, dtype=np.int64)),
                       flat, self.nodes)
         return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height.reshape(x.shape)
 
@@ -295,7 +301,7 @@ def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float)
     flat = np.ascontiguousarray(x.ravel())
     element, weights = np.empty(flat.shape, dtype=np.int64), np.empty((flat.size, 4))
-    _check_on_bar(hermite_locate(nodes, flat, element, weights), flat, nodes)
+    _check_on_bar(hermite_locate(nodes, flat, element, weights, tracks(x)), flat, nodes)
     return element.reshape(x.shape), weights.reshape((*x.shape, 4))
 
 
