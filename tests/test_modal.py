@@ -152,7 +152,12 @@ def test_self_residual_pass_equals_the_band_lookup(ends):
     dofs, weights = model.locate(np.clip(x, 0.0, model.length))
     pairs = np.empty((len(x), 2, 2))
     _kernel.residual_matrix(band, dofs, weights, pairs)
-    diagonal = np.empty((len(x), 2))
-    _kernel.residual_diagonal(band, dofs, weights, diagonal)
+    surface = np.zeros(x.shape)
+    out = np.empty(dofs.shape, dtype=np.int64), np.empty(weights.shape), np.empty(x.shape), np.empty(x.shape)
+    one_part = np.zeros(model.n_dofs, dtype=np.int64)  # every DOF on part 0, kept where it is
+    _kernel.gather_points(dofs, weights, surface, np.array([0, 1]), one_part, np.zeros(1, dtype=np.int64), band, *out)
+    gathered_dofs, gathered_weights, _, diagonal = out
+    np.testing.assert_array_equal(gathered_dofs, np.where(weights != 0, dofs, 0))
+    np.testing.assert_array_equal(gathered_weights, weights)
     np.testing.assert_allclose(diagonal, np.diagonal(pairs, axis1=1, axis2=2), rtol=1e-12, atol=0)
     assert (diagonal >= -1e-15 * diagonal.max()).all() and diagonal.max() > 0  # a flexibility (0 where held)

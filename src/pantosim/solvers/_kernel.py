@@ -516,34 +516,6 @@ def mode_rows(phi, dofs, weights, out):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def residual_diagonal(band, dofs, weights, out):
-    """out[s, p] = N_pᵀ G N_p at the points (S, N, 4) of each sample s (m/N). A point stays in
-    an element over many samples: the element's 4×4 block of G is read from the band once per
-    change of element (in the step loop, these band reads missed the cache at every step)."""
-    half = band.shape[1] // 2
-    block = np.zeros((4, 4))
-    last = np.empty(4, dtype=np.int64)
-    for p in range(dofs.shape[1]):
-        last[:] = -1  # held DOFs read as 0, so no single DOF names an element: compare all four
-        for s in range(dofs.shape[0]):
-            if (dofs[s, p, 0] != last[0] or dofs[s, p, 1] != last[1] or dofs[s, p, 2] != last[2]
-                    or dofs[s, p, 3] != last[3]):
-                for k in range(4):
-                    last[k] = dofs[s, p, k]
-                for k in range(4):
-                    for idx in range(4):
-                        offset = dofs[s, p, idx] - dofs[s, p, k]
-                        block[k, idx] = band[dofs[s, p, k], offset + half] if -half <= offset <= half else 0.0
-            total = 0.0
-            for k in range(4):
-                row = 0.0
-                for idx in range(4):
-                    row += block[k, idx] * weights[s, p, idx]
-                total += weights[s, p, k] * row
-            out[s, p] = total
-
-
-@njit(cache=True, fastmath=FASTMATH)
 def residual_matrix(band, dofs, weights, out):
     """out[s, a, b] = N_aᵀ G N_b between the points (S, N, 4) of each sample s (m/N)."""
     for s in range(dofs.shape[0]):
@@ -553,19 +525,15 @@ def residual_matrix(band, dofs, weights, out):
 
 
 @njit(cache=True)
-def regroup(dofs, weights, dof_part, dof_shift, mode_start, mode_stop, out, lo, hi):
-    """Points (P, 4) renumbered into a group of parts: out = DOF + dof_shift[its part] (0 where
-    the weight is 0), and the point's part's modes lo .. hi − 1 in the group (0, 0 for a point
-    with no weight, absent or at a held node). Returns −1, or the first point whose part is not
-    in the group."""
+def point_modes(dofs, weights, dof_part, mode_start, mode_stop, lo, hi):
+    """The modes lo .. hi − 1, in a group of parts, of the part under each point (P, 4) (0, 0
+    for a point with no weight: absent, or at a held node). Returns −1, or the first point
+    whose part is not in the group."""
     for p in range(dofs.shape[0]):
         top = -1
         for k in range(4):
             if weights[p, k] != 0.0:
-                out[p, k] = dofs[p, k] + dof_shift[dof_part[dofs[p, k]]]
                 top = max(top, dofs[p, k])
-            else:
-                out[p, k] = 0
         if top < 0:
             lo[p] = hi[p] = 0
             continue
@@ -574,6 +542,43 @@ def regroup(dofs, weights, dof_part, dof_shift, mode_start, mode_stop, out, lo, 
             return p
         lo[p], hi[p] = mode_start[part], mode_stop[part]
     return -1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def gather_points(dofs, weights, surface, columns, dof_part, dof_shift, band, out_dofs, out_weights, out_surface,
+                  out_self):
+    """Points ``columns`` of steps (S, N, 4) as a kernel call takes them: DOFs renumbered into a
+    group's stack (DOF + dof_shift[its part], 0 where the weight is 0), weights and surface
+    heights (S, N) copied, and N_pᵀ G N_p from the stack's band (m/N). A point stays in an
+    element over many steps: the element's 4×4 block of G is read once per change of element
+    (in the step loop, these band reads missed the cache at every step)."""
+    half = band.shape[1] // 2
+    block = np.zeros((4, 4))
+    last = np.empty(4, dtype=np.int64)
+    for c in range(columns.shape[0]):
+        p = columns[c]
+        last[:] = -1  # held DOFs read as 0, so no single DOF names an element: compare all four
+        for s in range(dofs.shape[0]):
+            for k in range(4):
+                w = weights[s, p, k]
+                out_weights[s, c, k] = w
+                out_dofs[s, c, k] = dofs[s, p, k] + dof_shift[dof_part[dofs[s, p, k]]] if w != 0.0 else 0
+            out_surface[s, c] = surface[s, p]
+            if (out_dofs[s, c, 0] != last[0] or out_dofs[s, c, 1] != last[1] or out_dofs[s, c, 2] != last[2]
+                    or out_dofs[s, c, 3] != last[3]):
+                for k in range(4):
+                    last[k] = out_dofs[s, c, k]
+                for k in range(4):
+                    for idx in range(4):
+                        offset = last[idx] - last[k]
+                        block[k, idx] = band[last[k], offset + half] if -half <= offset <= half else 0.0
+            total = 0.0
+            for k in range(4):
+                row = 0.0
+                for idx in range(4):
+                    row += block[k, idx] * out_weights[s, c, idx]
+                total += out_weights[s, c, k] * row
+            out_self[s, c] = total
 
 
 @njit(cache=True)

@@ -366,10 +366,8 @@ class Stepper:
             group.work = _kernel.allocate_work(len(group.omega2), s.chain_dofs, n_r, n_f,
                                                group.fixed.support_residual.shape[1], len(s.probe_x))
         out = ChunkOutputs.allocate(chunk.size, n_r, n_f, len(s.probe_x))
-        row_dofs, lo, hi = self._in_group(group, chunk.row_dofs, chunk.row_weights)
-        force_dofs, _, force_hi = self._in_group(group, chunk.force_dofs, chunk.force_weights)
-        self_residual = np.empty(chunk.row_surface.shape)  # in a pass of its own: cache-friendly
-        _kernel.residual_diagonal(group.band, row_dofs, chunk.row_weights, self_residual)
+        lo, hi = self._point_modes(group, chunk.row_dofs, chunk.row_weights)
+        _, force_hi = self._point_modes(group, chunk.force_dofs, chunk.force_weights)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         state = self._kernel_state(group)
         # one kernel call per stretch over which every row keeps its modes (a row moves onto
@@ -381,12 +379,15 @@ class Stepper:
             shape_lo[:len(stepped)], shape_hi[:len(stepped)] = lo[a, stepped], hi[a, stepped]
             shape_hi[len(stepped):len(stepped) + n_f] = len(group.omega2)
             _kernel.clear_moved_rows(group.work, shape_lo, shape_hi)
-            rows = _kernel.Rows(s.rows.collector[stepped], s.rows.stiffness[stepped], row_dofs[a:b, stepped],
-                                chunk.row_weights[a:b, stepped], chunk.row_surface[a:b, stepped],
-                                self_residual[a:b, stepped], lo[a, stepped], hi[a, stepped])
-            loads = _kernel.Loads(force_dofs[a:b], chunk.force_weights[a:b], chunk.force_values[a:b],
-                                  chunk.force_surface[a:b], chunk.pantograph_load[a:b], response[a:b],
-                                  force_hi[a:b])
+            row_dofs, row_weights, row_surface, self_residual = self._gathered(group, chunk.row_dofs[a:b],
+                                                                          chunk.row_weights[a:b],
+                                                                          chunk.row_surface[a:b], stepped)
+            force_dofs, force_weights, _, _ = self._gathered(group, chunk.force_dofs[a:b], chunk.force_weights[a:b],
+                                                        chunk.force_surface[a:b], np.arange(n_f))
+            rows = _kernel.Rows(s.rows.collector[stepped], s.rows.stiffness[stepped], row_dofs, row_weights,
+                                row_surface, self_residual, lo[a, stepped], hi[a, stepped])
+            loads = _kernel.Loads(force_dofs, force_weights, chunk.force_values[a:b], chunk.force_surface[a:b],
+                                  chunk.pantograph_load[a:b], response[a:b], force_hi[a:b])
             call_out = ChunkOutputs(np.empty((b - a, len(stepped))), np.empty((b - a, len(stepped))),
                                     out.force_wire[a:b], out.probe[a:b])
             active = state.active[stepped]
@@ -413,15 +414,20 @@ class Stepper:
             group.scratch[n_rows] = _kernel.with_rows(group.work, n_rows)
         return group.scratch[n_rows]
 
-    def _in_group(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
-        """Points' DOFs renumbered into the group's stack, and each point's mode range there."""
-        stacked = np.empty(dofs.shape, dtype=np.int64)
+    def _gathered(self, group: _Group, dofs, weights, surface, columns):
+        """Points ``columns`` of a run of steps, as the kernel takes them (``_kernel.gather_points``)."""
+        n = (len(dofs), len(columns))
+        out = (np.empty((*n, 4), dtype=np.int64), np.empty((*n, 4)), np.empty(n), np.empty(n))
+        _kernel.gather_points(dofs, weights, surface, columns, self._dof_part, group.dof_shift, group.band, *out)
+        return out
+
+    def _point_modes(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
+        """Each point's mode range in the group's stack (n, N) (0, 0: no weight)."""
         lo, hi = np.empty(dofs.shape[:-1], dtype=np.int64), np.empty(dofs.shape[:-1], dtype=np.int64)
-        if _kernel.regroup(dofs.reshape(-1, 4), weights.reshape(-1, 4), self._dof_part, group.dof_shift,
-                           group.mode_start, group.mode_stop, stacked.reshape(-1, 4), lo.reshape(-1),
-                           hi.reshape(-1)) >= 0:
+        if _kernel.point_modes(dofs.reshape(-1, 4), weights.reshape(-1, 4), self._dof_part, group.mode_start,
+                               group.mode_stop, lo.reshape(-1), hi.reshape(-1)) >= 0:
             raise RuntimeError("a contact point lies on a part that is not being stepped")  # a bug, not an input
-        return stacked, lo, hi
+        return lo, hi
 
     def get_state(self) -> ModalState:
         return copy.deepcopy(self._state)
