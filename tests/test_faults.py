@@ -148,6 +148,30 @@ def test_damaged_or_foreign_results_are_clear_errors(tmp_case, tmp_path, damage)
 # --------------------------------------------------------------------------- output sized to the question
 
 
+def test_without_histories_a_step_keeps_only_the_forces_the_statistics_filter(tmp_case):
+    # the zero-phase filter needs each pantograph's whole force signal: with histories "none" a
+    # step keeps the train's x and speed and P forces (8·(2 + P) bytes, twice while they are
+    # joined), not the rows' gaps and heads; peak memory per step is measured between two travels
+    import tracemalloc
+
+    def peak_per_step(histories):
+        peaks = []
+        for end in (60.0, 200.0):
+            case = load_case(tmp_case(VALID), {"output.histories": histories, "catenary.n_spans": 30, "run.end": end,
+                                                "run.dt": 1e-4})  # chunks of steps alike in both
+            simulate(case)  # compiled and imported outside the trace
+            tracemalloc.start()
+            result = simulate(case)
+            peaks.append((result.summary["run"]["steps"], tracemalloc.get_traced_memory()[1]))
+            tracemalloc.stop()
+        (n0, p0), (n1, p1) = peaks
+        return (p1 - p0) / (n1 - n0), len(result.summary["pantographs"])
+
+    none, pantographs = peak_per_step("none")
+    full, _ = peak_per_step("full")
+    assert none <= 2 * 8 * (2 + pantographs) < full
+
+
 def test_histories_none_decimate_and_variables_keep_the_statistics(tmp_case, tmp_path):
     full = simulate(load_case(tmp_case(VALID)))
     none = simulate(load_case(tmp_case(VALID), {"output.histories": "none"}))

@@ -94,12 +94,15 @@ def footprint(case, solver: str | None = None) -> Footprint:
         mesh += 40 * n + SOLVE_BLOCK * n  # banded matrices and factors, static solves
         fixed = 2 * n * supports  # the response at the supports
     per_fixed_point = 2 * n + m  # residual (modal) or response (direct) at a probe, and its modes
-    # histories: train position and speed, gap and collector per row, the wire under each moving
-    # force, probes; joined once (2×), then the Result's per-pantograph variables and row forces
-    per_step = 2 + 2 * rows + forces
-    histories = steps * (2 * per_step + 6 * pantographs + rows + 2)
-    histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step)  # a chunk's geometry, loads, outputs
+    # histories: train position and speed and each pantograph's force, and if kept the gap and
+    # collector per row and the wire under each moving force; joined once (2×), then the
+    # statistics' filtered force, positions and their running maximum, and with the outputs the
+    # Result's heads, wires, row forces and time
     output = case.output
+    full = output.histories == "full"
+    per_step = 2 + pantographs + (2 * rows + forces if full else 0)
+    histories = steps * (2 * per_step + 3 * pantographs + (3 * pantographs + rows + 1 if full else 0))
+    histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step + 2 * rows)  # a chunk's geometry, loads, outputs
     if size["sections"] > 1 and output.histories == "full" and output.keeps("contact_force_by_section"):
         by_section = 2 * pantographs * size["sections"] * (steps // output.decimate + 1)  # and its copy
     else:
@@ -107,7 +110,7 @@ def footprint(case, solver: str | None = None) -> Footprint:
     parts = {
         "catenary.element_length": FLOAT * (mesh + fixed),
         "catenary.point_masses": FLOAT * 16 * 3 * size["point_masses"],
-        "run.probes": FLOAT * probes * (per_fixed_point + 3 * steps + 2 * CHUNK_STEPS),
+        "run.probes": FLOAT * probes * (per_fixed_point + (3 * steps if full else 0) + 2 * CHUNK_STEPS),
         "run.dt": FLOAT * histories,
         "output.variables": FLOAT * by_section,
         # dense chain operators (mass, damping, stiffness, inverse, three Newmark folds) and the

@@ -14,7 +14,7 @@ from . import __version__
 from ._atomic import folder_atomically
 from .contact import contact_force
 from .errors import SimulationDiverged
-from .solvers.history import History
+from .solvers.history import ChunkOutputs, History
 from .statistics import force_statistics, lowpass
 from .system import System
 
@@ -127,33 +127,46 @@ class Result:
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.9g")
 
 
+def chunk_forces(system: System, outputs: ChunkOutputs, speed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each contact row's force (n, R) and each pantograph's (n, P) over a chunk's steps, N: a
+    lumped head's is the sum of its rows', a moving force's its uplift F0(v)."""
+    row_force = contact_force(outputs.gap, system.rows.stiffness)
+    force = np.empty((len(speed), len(system.case.pantographs)))
+    lumped = {p.name: i for i, p in enumerate(system.lumped)}
+    for index, panto in enumerate(system.case.pantographs):
+        if panto.name in lumped:
+            force[:, index] = row_force[:, system.rows.pantograph == lumped[panto.name]].sum(axis=1)
+        else:
+            force[:, index] = panto.uplift.force(3.6 * speed)
+    return row_force, force
+
+
+def check_chunk(time: np.ndarray, train_x: np.ndarray, row_force: np.ndarray, outputs: ChunkOutputs) -> None:
+    """Stop with SimulationDiverged at the first step of a chunk where the run has run away
+    though every number is finite: contact forces beyond any pantograph, or heads or the wire
+    under a moving force metres from rest."""
+    heights = np.column_stack([outputs.collector, outputs.force_wire])
+    checks = [(row_force, MAX_CONTACT_FORCE, "a contact force reached {:.3g} N", "N"),
+              (np.abs(heights), MAX_DISPLACEMENT, "a pantograph head or the wire under a moving force reached "
+                                                  "z = {:.3g} m", "m")]
+    for values, limit, text, unit in checks:
+        if values.size and values.max() > limit:
+            step = int(np.argmax(values.max(axis=1)))
+            raise SimulationDiverged(float(time[step]), float(train_x[step]),
+                                     text.format(values[step].max()) + f", beyond {limit:g} {unit}")
+
+
 def make_result(system: System, history: History, support_max: np.ndarray, *, solver: str, wall_time: float,
                 extra_run: dict | None = None) -> Result:
-    """Assemble the Dataset and the summary of the steps in ``history``."""
+    """Assemble the summary of the steps in ``history``, and their Dataset if it kept the
+    solver's outputs (the statistics need only each pantograph's force)."""
     case = system.case
     names = [p.name for p in case.pantographs]
-    train_x, speed, out = history.joined()
+    train_x, speed, force, out = history.joined()
+    force = force.T  # (P, n)
     n_steps = len(train_x)
     time = np.arange(n_steps) * system.dt
-    rows = system.rows
-    row_force = contact_force(out.gap, rows.stiffness)  # (n, R)
-    _refuse_runaway(time, train_x, row_force, np.column_stack([out.collector, out.force_wire]), support_max)
-    force = np.empty((len(names), n_steps))
-    head = np.full((len(names), n_steps), np.nan)
-    wire = np.empty((len(names), n_steps))
-    lumped = {p.name: i for i, p in enumerate(system.lumped)}
-    moving = {p.name: i for i, p in enumerate(system.moving_forces)}
-    for index, panto in enumerate(case.pantographs):
-        if panto.name in lumped:
-            own = np.flatnonzero(rows.pantograph == lumped[panto.name])
-            force[index] = row_force[:, own].sum(axis=1)
-            head[index] = out.collector[:, own[0]]
-            surface = (out.collector[:, own] - out.gap[:, own]).reshape(n_steps, system.catenary.bars, -1)
-            wire[index] = surface.min(axis=1).mean(axis=1)  # per strip, the bar it is under (the lower)
-        else:
-            i = moving[panto.name]
-            force[index] = panto.uplift.force(3.6 * speed)
-            wire[index] = out.force_wire[:, i]
+    _refuse_support_runaway(time, train_x, support_max)
     position = train_x[None, :] + np.array([p.offset for p in case.pantographs])[:, None]
     if n_steps > 3 * 4 * 3:  # sosfiltfilt's padding needs a few dozen samples
         filtered = lowpass(force.T, system.dt, case.run.filter_hz).T
@@ -213,6 +226,9 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         dims_pt = ("pantograph", "time")
         import xarray as xr  # on use: xarray and pandas take half a second to import
 
+        rows = system.rows
+        row_force = contact_force(out.gap, rows.stiffness)  # (n, R)
+        head, wire = _heads_and_wires(system, out)
         variables = {
             "contact_force": (dims_pt, force),
             "contact_force_filtered": (dims_pt, filtered),
@@ -258,7 +274,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
                 dataset[name].attrs.update(units=UNITS[name], long_name=DESCRIPTIONS[name])
         return dataset
 
-    return Result(dataset=build_dataset, summary=summary)
+    return Result(dataset=None if out is None else build_dataset, summary=summary)
 
 
 def _force_by_section(system: System, train_x: np.ndarray, row_force: np.ndarray, force: np.ndarray) -> np.ndarray:
@@ -299,17 +315,28 @@ def check_replaceable(out: Path) -> None:
                             "as a whole, so give a new or empty folder, or a previous run's", key="--out")
 
 
-def _refuse_runaway(time, train_x, row_force, heights, support_max) -> None:
-    """Stop with SimulationDiverged where a run has run away though every number is finite:
-    contact forces beyond any pantograph, or heads, wires or supports metres from rest."""
-    checks = [(row_force, MAX_CONTACT_FORCE, "a contact force reached {:.3g} N", "N"),
-              (np.abs(heights), MAX_DISPLACEMENT, "a pantograph head or the wire under a moving force reached "
-                                                  "z = {:.3g} m", "m")]
-    for values, limit, text, unit in checks:
-        if values.size and values.max() > limit:
-            step = int(np.argmax(values.max(axis=1)))
-            raise SimulationDiverged(float(time[step]), float(train_x[step]),
-                                     text.format(values[step].max()) + f", beyond {limit:g} {unit}")
+def _heads_and_wires(system: System, out: ChunkOutputs) -> tuple[np.ndarray, np.ndarray]:
+    """Each pantograph's head height (NaN for a moving force) and the contact-surface height
+    under it (P, n), m."""
+    case, rows = system.case, system.rows
+    n_steps = len(out.gap)
+    head = np.full((len(case.pantographs), n_steps), np.nan)
+    wire = np.empty((len(case.pantographs), n_steps))
+    lumped = {p.name: i for i, p in enumerate(system.lumped)}
+    moving = {p.name: i for i, p in enumerate(system.moving_forces)}
+    for index, panto in enumerate(case.pantographs):
+        if panto.name in lumped:
+            own = np.flatnonzero(rows.pantograph == lumped[panto.name])
+            head[index] = out.collector[:, own[0]]
+            surface = (out.collector[:, own] - out.gap[:, own]).reshape(n_steps, system.catenary.bars, -1)
+            wire[index] = surface.min(axis=1).mean(axis=1)  # per strip, the bar it is under (the lower)
+        else:
+            wire[index] = out.force_wire[:, moving[panto.name]]
+    return head, wire
+
+
+def _refuse_support_runaway(time, train_x, support_max) -> None:
+    """Stop with SimulationDiverged if a support has risen metres over the run."""
     finite = support_max[np.isfinite(support_max)]
     if finite.size and finite.max() > MAX_DISPLACEMENT:
         raise SimulationDiverged(float(time[-1]), float(train_x[-1]), f"a support rose by {finite.max():.3g} m, "

@@ -8,8 +8,10 @@ between advances, save and restore its state, and take the result of what has ru
     result = sim.result()
 
 The geometry and loads are computed per chunk of at most CHUNK_STEPS steps, so a long run's
-memory is that of the histories kept. Driving a case in chunks of any size, with or without
-a state round trip, gives the same numbers as one call, to rounding.
+memory is that of the histories kept (without them, each pantograph's force and the train's
+position and speed: the zero-phase filter of the statistics takes the whole signal). Driving a
+case in chunks of any size, with or without a state round trip, gives the same numbers as one
+call, to rounding.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from .case import Case
 from .errors import CaseError
 from .estimate import budget_problems, chosen_solver
 from .integrators import from_case
+from .results import check_chunk, chunk_forces, make_result
 from .sanity import sanity
 from .solvers import get_solver
 from .solvers.history import History
@@ -105,9 +108,9 @@ class Simulator:
 
     def _start(self) -> None:
         """Step 0: the static equilibrium under the inputs as they stand."""
-        self._history = History()
+        self._history = History(keep_outputs=self.case.output.histories == "full")
         first = self._chunk(0, 1)
-        self._history.append(0, first.train_x, first.speed, self._stepper.start(first))
+        self._record(first, self._stepper.start(first))
         self._step = 0
 
     # ------------------------------------------------------------------ where it stands
@@ -167,7 +170,7 @@ class Simulator:
             first = self._step + 1
             last = min(target + 1, first + CHUNK_STEPS)
             chunk = self._chunk(first, last)
-            self._history.append(first, chunk.train_x, chunk.speed, self._stepper.advance(chunk))
+            self._record(chunk, self._stepper.advance(chunk))
             self._step = last - 1
             if self._progress is not None:
                 self._progress(self._step + 1, self.n_steps)
@@ -176,6 +179,12 @@ class Simulator:
 
     def _chunk(self, first: int, last: int):
         return self.system.chunk(first, last, self._trajectory, self._bases)
+
+    def _record(self, chunk, outputs) -> None:
+        """Keep a chunk's steps in the history, stopping where the run has run away."""
+        row_force, force = chunk_forces(self.system, outputs, chunk.speed)
+        check_chunk(chunk.time, chunk.train_x, row_force, outputs)
+        self._history.append(chunk.first, chunk.train_x, chunk.speed, force, outputs)
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> SimulatorState:
@@ -195,8 +204,6 @@ class Simulator:
     # ------------------------------------------------------------------ results
     def result(self):
         """The Result of every step run so far."""
-        from .results import make_result
-
         info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall}
         result = make_result(self.system, self._history, self._stepper.support_max, solver=self.solver_name,
                              wall_time=self._wall, extra_run=info)

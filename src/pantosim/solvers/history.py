@@ -25,29 +25,34 @@ class ChunkOutputs(NamedTuple):
 
 @dataclass(eq=False)
 class History:
-    """The chunks of a run in order, with the train's position and speed at each step."""
+    """The chunks of a run in order: at each step the train's position and speed and each
+    pantograph's contact force (what the statistics need), and the solver's outputs if
+    ``keep_outputs`` (a run that keeps its histories); without them a step costs 8·(2 + P) bytes."""
 
-    chunks: list = field(default_factory=list)  # (first step, train_x, speed, ChunkOutputs)
+    keep_outputs: bool = True
+    chunks: list = field(default_factory=list)  # (first step, train_x, speed, force (n, P), ChunkOutputs or None)
 
     @property
     def steps(self) -> int:
-        return sum(len(x) for _, x, _, _ in self.chunks)
+        return sum(len(chunk[1]) for chunk in self.chunks)
 
-    def append(self, first: int, train_x: np.ndarray, speed: np.ndarray, outputs: ChunkOutputs) -> None:
-        self.chunks.append((first, train_x, speed, outputs))
+    def append(self, first: int, train_x: np.ndarray, speed: np.ndarray, force: np.ndarray,
+               outputs: ChunkOutputs) -> None:
+        self.chunks.append((first, train_x, speed, force, outputs if self.keep_outputs else None))
 
     def truncate(self, steps: int) -> None:
         """Keep the first ``steps`` steps (a state restored to an earlier step)."""
         kept = []
-        for first, x, v, out in self.chunks:
+        for first, x, v, force, out in self.chunks:
             if first >= steps:
                 break
             n = min(len(x), steps - first)
-            kept.append((first, x[:n], v[:n], ChunkOutputs(*(array[:n] for array in out))))
+            kept.append((first, x[:n], v[:n], force[:n], None if out is None else ChunkOutputs(*(a[:n] for a in out))))
         self.chunks = kept
 
-    def joined(self) -> tuple[np.ndarray, np.ndarray, ChunkOutputs]:
-        """train_x (n,), speed (n,) and the outputs of every step so far, concatenated."""
-        outs = [c[3] for c in self.chunks]
-        return (np.concatenate([c[1] for c in self.chunks]), np.concatenate([c[2] for c in self.chunks]),
-                ChunkOutputs(*(np.concatenate(arrays) for arrays in zip(*outs))))
+    def joined(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChunkOutputs | None]:
+        """train_x (n,), speed (n,), force (n, P) and the outputs (None if not kept) of every
+        step so far, concatenated."""
+        x, v, force, outs = zip(*(chunk[1:] for chunk in self.chunks))
+        joined = None if outs[0] is None else ChunkOutputs(*(np.concatenate(arrays) for arrays in zip(*outs)))
+        return np.concatenate(x), np.concatenate(v), np.concatenate(force), joined
