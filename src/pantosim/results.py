@@ -167,32 +167,21 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
     n_steps = len(train_x)
     time = np.arange(n_steps) * system.dt
     _refuse_support_runaway(time, train_x, support_max)
-    position = train_x[None, :] + np.array([p.offset for p in case.pantographs])[:, None]
-    if n_steps > 3 * 4 * 3:  # sosfiltfilt's padding needs a few dozen samples
-        filtered = lowpass(force.T, system.dt, case.run.filter_hz).T
-    else:
-        filtered = force.copy()
-
     x0, x1 = case.window
-
-    reached = np.maximum.accumulate(position, axis=1)  # the train only moves forward (to rounding)
-
-    def statistics(row: int, start: float, end: float) -> dict:
-        """The statistics of pantograph ``row`` over the steps at which it lies in [start, end]
-        (one run of steps)."""
-        first = np.searchsorted(reached[row], start, side="left")
-        stop = np.searchsorted(reached[row], end, side="right")
-        if stop > first:
-            return force_statistics(force[row, first:stop], filtered[row, first:stop])
-        # a partial result (Simulator.result before the window), or a zone not reached: none yet
-        return dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
-
-    pantographs = [{"name": name, "model": panto.model, **statistics(row, x0, x1)}
-                   for row, (name, panto) in enumerate(zip(names, case.pantographs))]
+    bounds = [(x0, x1)] + [(zone.start, zone.end) for zone in case.zones]
+    filtered = None if out is None else np.empty(force.shape)  # kept for the Dataset
+    per_pantograph = []  # statistics over the window, then each zone; one pantograph at a time
+    for row, panto in enumerate(case.pantographs):
+        smooth = lowpass(force[row], system.dt, case.run.filter_hz) if n_steps > 3 * 4 * 3 else force[row].copy()
+        reached = np.maximum.accumulate(train_x + panto.offset)  # the train only moves forward (to rounding)
+        per_pantograph.append([_statistics(force[row], smooth, reached, start, end) for start, end in bounds])
+        if filtered is not None:
+            filtered[row] = smooth
+    pantographs = [{"name": name, "model": panto.model, **stats[0]}
+                   for name, panto, stats in zip(names, case.pantographs, per_pantograph)]
     zones = [{"name": zone.name, "start": zone.start, "end": zone.end,
-              "pantographs": [{"name": name, **statistics(row, zone.start, zone.end)}
-                              for row, name in enumerate(names)]}
-             for zone in case.zones]
+              "pantographs": [{"name": name, **stats[z]} for name, stats in zip(names, per_pantograph)]}
+             for z, zone in enumerate(case.zones, start=1)]
     supports = system.catenary.support_x
     support_window = (supports >= x0) & (supports <= x1)
 
@@ -229,6 +218,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         rows = system.rows
         row_force = contact_force(out.gap, rows.stiffness)  # (n, R)
         head, wire = _heads_and_wires(system, out)
+        position = train_x[None, :] + np.array([p.offset for p in case.pantographs])[:, None]
         variables = {
             "contact_force": (dims_pt, force),
             "contact_force_filtered": (dims_pt, filtered),
@@ -313,6 +303,17 @@ def check_replaceable(out: Path) -> None:
             shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
             raise CaseError(f"{str(out)!r} holds files that are not a run's ({shown}); a run replaces its folder "
                             "as a whole, so give a new or empty folder, or a previous run's", key="--out")
+
+
+def _statistics(force: np.ndarray, filtered: np.ndarray, reached: np.ndarray, start: float, end: float) -> dict:
+    """A pantograph's statistics over the steps at which it lies in [start, end] (one run of
+    steps: ``reached`` is its running furthest x)."""
+    first = np.searchsorted(reached, start, side="left")
+    stop = np.searchsorted(reached, end, side="right")
+    if stop > first:
+        return force_statistics(force[first:stop], filtered[first:stop])
+    # a partial result (Simulator.result before the window), or a zone not reached: none yet
+    return dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
 
 
 def _heads_and_wires(system: System, out: ChunkOutputs) -> tuple[np.ndarray, np.ndarray]:

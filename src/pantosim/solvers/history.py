@@ -52,7 +52,9 @@ class History:
 
     def joined(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChunkOutputs | None]:
         """train_x (n,), speed (n,), force (n, P) and the outputs (None if not kept) of every
-        step so far, concatenated."""
-        x, v, force, outs = zip(*(chunk[1:] for chunk in self.chunks))
-        joined = None if outs[0] is None else ChunkOutputs(*(np.concatenate(arrays) for arrays in zip(*outs)))
-        return np.concatenate(x), np.concatenate(v), np.concatenate(force), joined
+        step so far, concatenated. The history then holds them as one chunk (not twice)."""
+        if len(self.chunks) > 1:
+            first, x, v, force, outs = zip(*self.chunks)
+            joined = None if outs[0] is None else ChunkOutputs(*(np.concatenate(arrays) for arrays in zip(*outs)))
+            self.chunks = [(first[0], np.concatenate(x), np.concatenate(v), np.concatenate(force), joined)]
+        return self.chunks[0][1:]
