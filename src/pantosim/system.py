@@ -140,11 +140,7 @@ class System:
 
     def _moving_geometry(self, x: np.ndarray):
         """Geometry of the moving rows at their positions x (n, R_moving): each on its bar slot."""
-        bars = self.catenary.bars
-        if bars == 1:
-            return self.catenary.geometry(x, 0)
-        parts = [self.catenary.geometry(x[:, self.rows.bar[:self.rows.moving] == bar], bar) for bar in range(bars)]
-        return tuple(np.concatenate(arrays, axis=1) for arrays in zip(*parts))  # rows are slot-major
+        return self.catenary.geometry(x, self.rows.bar[:self.rows.moving])
 
     def _pantograph_load(self, time, speed_kmh, bases) -> np.ndarray:
         """(n, d): uplift F0(v) plus the car-body spring and dashpot on each lowest mass."""

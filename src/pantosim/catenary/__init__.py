@@ -68,9 +68,10 @@ class Catenary(Protocol):
     def surface_height(self, x: np.ndarray) -> np.ndarray:
         """Static height plus irregularities (wear) of the contact surface, m."""
 
-    def geometry(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def geometry(self, x: np.ndarray, bar=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``locate(x, bar)`` and the surface height in one pass: dofs, weights, height (an
-        absent bar's height is ABSENT_HEIGHT, far above any head)."""
+        absent bar's height is ABSENT_HEIGHT, far above any head). ``bar`` may also give a slot
+        per column of x's last axis (the contact rows of a chunk, slot-major)."""
 
     def describe(self) -> dict:
         """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""

@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from ._mesh import hermite_points, tracks
+from ._mesh import as_tracks, hermite_points
 from .interface import ABSENT_HEIGHT, FixedRows, OutsideStructure, Part
 
 
@@ -95,19 +95,21 @@ class Line:
                                       ((nodes, float), (owner, np.int64), (dofs, np.int64), (profile, float)))))
         return meshes
 
-    def _slot(self, x: np.ndarray, bar: int) -> _Points:
-        """The points ``x`` (on the line) on slot ``bar``: one compiled pass over the slot's
-        mesh, then each section's irregularities where it is."""
-        mesh = self._slot_meshes[bar]
-        flat = np.ascontiguousarray(x.ravel())
-        index, static = np.empty(flat.size, dtype=np.int64), np.empty(flat.size)
-        dofs, weights = np.empty((flat.size, 4), dtype=np.int64), np.empty((flat.size, 4))
-        # x is on the line, so on the slot's mesh
-        hermite_points(mesh.nodes, mesh.owner, mesh.dynamic_index, mesh.profile, ABSENT_HEIGHT, flat, tracks(x), dofs,
-                       weights, static, index)
-        irregularity = np.zeros(flat.size)
+    def _slot(self, x: np.ndarray, bar) -> _Points:
+        """The points ``x`` (on the line) on slot ``bar`` (one slot, or one per column of x's last
+        axis): one compiled pass over each slot's mesh, then each section's irregularities."""
+        points = as_tracks(x)
+        slots = np.broadcast_to(np.asarray(bar, dtype=np.int64), points.shape[1:])
+        index, static = np.empty(points.shape, dtype=np.int64), np.empty(points.shape)
+        dofs, weights = np.empty((*points.shape, 4), dtype=np.int64), np.empty((*points.shape, 4))
+        for a, b in _column_runs(slots):  # rows are slot-major: a run per slot, located in place
+            mesh = self._slot_meshes[slots[a]]
+            # x is on the line, so on the slot's mesh
+            hermite_points(mesh.nodes, mesh.owner, mesh.dynamic_index, mesh.profile, ABSENT_HEIGHT, points[:, a:b],
+                           dofs[:, a:b], weights[:, a:b], static[:, a:b], index[:, a:b])
+        irregularity = np.zeros(points.shape)
         for k, here in _by_section(index):
-            irregularity[here] = self.sections[k].irregularity(flat[here] - self.starts[k])
+            irregularity[here] = self.sections[k].irregularity(points[here] - self.starts[k])
         return _Points(index.reshape(x.shape), dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)),
                        static.reshape(x.shape), irregularity.reshape(x.shape))
 
@@ -138,9 +140,10 @@ class Line:
         return np.clip(x, x0, x1)
 
     # ------------------------------------------------------------------ the Catenary interface
-    def geometry(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def geometry(self, x: np.ndarray, bar=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Dynamic DOFs, weights (..., 4) and surface height at ``x`` of slot ``bar`` (absent:
-        DOF 0, weight 0, ABSENT_HEIGHT), or of the lowest bar."""
+        DOF 0, weight 0, ABSENT_HEIGHT; one slot, or one per column of x's last axis), or of the
+        lowest bar."""
         x = self._on_line(x)
         if bar is None:
             return self._lowest(x, "dofs", "weights", "surface")
@@ -185,6 +188,12 @@ class _SlotMesh(NamedTuple):
     owner: np.ndarray
     dynamic_index: np.ndarray
     profile: np.ndarray
+
+
+def _column_runs(slots: np.ndarray) -> list[tuple[int, int]]:
+    """(first, end) of each run of columns with the same slot."""
+    cuts = [0, *(np.flatnonzero(slots[1:] != slots[:-1]) + 1), len(slots)]
+    return list(zip(cuts[:-1], cuts[1:]))
 
 
 def _by_section(index: np.ndarray):

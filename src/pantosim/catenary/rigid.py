@@ -23,7 +23,7 @@ from scipy.sparse.linalg import splu
 from ..case import HEIGHT_KEYS
 from ..irregularity import end_ramp, wear_profile
 from . import beam
-from ._mesh import hermite_locate, hermite_points, tracks
+from ._mesh import as_tracks, hermite_locate, hermite_points
 from .interface import FixedRows, OutsideStructure, Part
 
 
@@ -133,19 +133,21 @@ class RigidCatenaryModel:
         """Height of the contact surface at rest: static profile plus irregularities, m."""
         return self.geometry(x)[2]
 
-    def geometry(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``locate(x)`` and ``surface_height(x)`` at once, locating each point once."""
+    def geometry(self, x: np.ndarray, bar=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``locate(x)`` and ``surface_height(x)`` at once, locating each point once (``bar``:
+        the one bar, however given)."""
         dofs, weights, static = self._points(x)
         return dofs, weights, static + self.irregularity(x)
 
     def _points(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Dynamic DOFs, weights and static height at ``x``, in one compiled pass."""
         x = np.asarray(x, dtype=float)
-        flat = np.ascontiguousarray(x.ravel())
-        dofs, weights, height = np.empty((flat.size, 4), dtype=np.int64), np.empty((flat.size, 4)), np.empty(flat.size)
+        points = as_tracks(x)
+        dofs, weights = np.empty((*points.shape, 4), dtype=np.int64), np.empty((*points.shape, 4))
+        height = np.empty(points.shape)
         _check_on_bar(hermite_points(self.nodes, self.element_owner, self.dynamic_index, self.static_profile, np.nan,
-                                     flat, tracks(x), dofs, weights, height, np.empty(flat.size, dtype=np.int64)),
-                      flat, self.nodes)
+                                     points, dofs, weights, height, np.empty(points.shape, dtype=np.int64)),
+                      points, self.nodes)
         return dofs.reshape((*x.shape, 4)), weights.reshape((*x.shape, 4)), height.reshape(x.shape)
 
 
@@ -299,16 +301,16 @@ def _locate(x: np.ndarray, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Positions off the bar raise OutsideStructure; the last node belongs to the last element."""
     x = np.asarray(x, dtype=float)
-    flat = np.ascontiguousarray(x.ravel())
-    element, weights = np.empty(flat.shape, dtype=np.int64), np.empty((flat.size, 4))
-    _check_on_bar(hermite_locate(nodes, flat, element, weights, tracks(x)), flat, nodes)
+    points = as_tracks(x)
+    element, weights = np.empty(points.shape, dtype=np.int64), np.empty((*points.shape, 4))
+    _check_on_bar(hermite_locate(nodes, points, element, weights), points, nodes)
     return element.reshape(x.shape), weights.reshape((*x.shape, 4))
 
 
 def _check_on_bar(bad: int, x: np.ndarray, nodes: np.ndarray) -> None:
     """Raise OutsideStructure for the position a compiled location reported off the bar."""
     if bad >= 0:
-        raise OutsideStructure(f"x = {x[bad]:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
+        raise OutsideStructure(f"x = {x.flat[bad]:g} m lies off the bar [{nodes[0]:g}, {nodes[-1]:g}] m")
 
 
 def support_heights(params) -> np.ndarray:
