@@ -7,9 +7,9 @@ each run the same 200 m of travel, across an overlap where there is one (the sin
 x = 40 .. 240 m). The 40-section line also runs its whole length. Each configuration runs in
 one process, in ``--repeats`` interleaved rounds after a first that compiles and fills the mode
 cache (so that the machine's drift hits each alike); it prints the median simulated seconds per
-wall second, of the time loop and end to end, the set-up time, the loop rate's ratio to the
-single section's (median over rounds), and the peak resident memory of each configuration run
-once in a fresh process of its own.
+wall second, of the time loop and end to end, the set-up time, the peak resident memory of each
+configuration run once in a fresh process of its own, and the loop's and the end-to-end rate's
+ratio to the single section's (medians of the per-round ratios).
 
     python benchmarks/sections.py [--repeats 5] [--skip-full]
 """
@@ -82,15 +82,15 @@ def main() -> None:
         timed = measure(list(configs.values()), args.repeats, cache)  # all in one process, interleaved
         peaks = [measure([config], 0, cache)["peak_rss_mb"] for config in configs.values()]  # one process each
         print(f"{'line, travel':<22}{'loop ×rt':>10}{'e2e ×rt':>10}{'set-up s':>10}{'live':>6}{'modes':>7}"
-              f"{'peak MB':>9}   loop rate / the single section's (median of per-round ratios)")
+              f"{'peak MB':>9}{'loop / 1':>10}{'e2e / 1':>9}")
         for label, runs, peak in zip(configs, timed["runs"], peaks):
             loop = statistics.median(r["simulated_s"] / r["loop_s"] for r in runs)
             e2e = statistics.median(r["simulated_s"] / r["total_s"] for r in runs)
             setup = statistics.median(r["setup_s"] for r in runs)
-            ratio = statistics.median((r["simulated_s"] / r["loop_s"]) / (b["simulated_s"] / b["loop_s"])
-                                      for r, b in zip(runs, timed["runs"][0]))
+            ratios = [statistics.median((r["simulated_s"] / r[key]) / (b["simulated_s"] / b[key])
+                                        for r, b in zip(runs, timed["runs"][0])) for key in ("loop_s", "total_s")]
             print(f"{label:<22}{loop:>10.1f}{e2e:>10.1f}{setup:>10.3f}{runs[0]['live_max']:>6}{runs[0]['modes']:>7}"
-                  f"{peak:>9.0f}   {ratio:.2f}")
+                  f"{peak:>9.0f}{ratios[0]:>10.2f}{ratios[1]:>9.2f}")
     finally:
         shutil.rmtree(cache, ignore_errors=True)
 

@@ -156,27 +156,29 @@ def with_rows(work: Work, n_rows: int) -> Work:
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, lo, hi):
-    """out[row, lo:hi] = the mode shapes at point ``point`` of step ``i``, known to be zero
-    outside modes lo .. hi − 1 (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s
-    and, if prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass)."""
+def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, hi):
+    """out[row, :hi] = the mode shapes at point ``point`` of step ``i``, known to be zero from
+    mode hi on (where out[row] holds zeros already). Returns Σ φ·free, Σ φ²/s and, if
+    prev ≥ 0, Σ φ·out[prev]/s (the coupling to the row before, in the same pass). The loop
+    starts at mode 0 even for a later part's row, whose shapes are zero before its modes:
+    numba then knows the indices are not negative, and LLVM vectorises the loop (an offset
+    loop, with a wraparound test per access or unsigned indices, was a fifth slower here, and
+    views from the row's first mode, which cost reference counts per row and step, slowed a
+    single bar by 5 to 9 % for a gain of 4 % on a line's stretches under two sections)."""
     d0, d1, d2, d3 = dofs[i, point, 0], dofs[i, point, 1], dofs[i, point, 2], dofs[i, point, 3]
     w0, w1, w2, w3 = weights[i, point, 0], weights[i, point, 1], weights[i, point, 2], weights[i, point, 3]
-    # views from mode lo: every loop index then starts at 0, which LLVM vectorises
-    p0, p1, p2, p3 = phi[d0, lo:hi], phi[d1, lo:hi], phi[d2, lo:hi], phi[d3, lo:hi]
-    o, f, s = out[row, lo:hi], free[lo:hi], inv_s[lo:hi]
-    before = out[max(prev, 0), lo:hi]
+    before = max(prev, 0)
     dot = 0.0
     self_ = 0.0
     cross = 0.0
-    for j in range(hi - lo):  # prev is loop-invariant: LLVM unswitches the branch
-        shape = w0 * p0[j] + w1 * p1[j] + w2 * p2[j] + w3 * p3[j]
-        o[j] = shape
-        dot += shape * f[j]
-        scaled = shape * s[j]
+    for j in range(hi):  # prev is loop-invariant: LLVM unswitches the branch
+        shape = w0 * phi[d0, j] + w1 * phi[d1, j] + w2 * phi[d2, j] + w3 * phi[d3, j]
+        out[row, j] = shape
+        dot += shape * free[j]
+        scaled = shape * inv_s[j]
         self_ += shape * scaled
         if prev >= 0:
-            cross += before[j] * scaled
+            cross += out[before, j] * scaled
     return dot, self_, cross
 
 
@@ -263,7 +265,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for f in range(n_f):
                 for j in range(m):  # forces are few: clear the whole row rather than track its part
                     shapes[n_r + f, j] = 0.0
-                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, 0, force_hi[i, f])
+                _shape_row(phi, fdofs, fweights, i, f, free, inv_s, shapes, n_r + f, -1, force_hi[i, f])
                 value = fvalues[i, f]
                 for j in range(m):
                     fnew[j] += value * shapes[n_r + f, j]
@@ -285,8 +287,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
 
         # contact sensitivities H = GᵀS⁻¹G (modes, pantographs, residual flexibility) and free gaps
         for r in range(n_r):
-            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_lo[r],
-                                           mode_hi[r])
+            dot, self_, cross = _shape_row(phi, rdofs, rweights, i, r, free, inv_s, shapes, r, r - 1, mode_hi[r])
             c = collector[r]
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
@@ -301,7 +302,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             for s in range(r + 2, n_r):
                 total = 0.0
                 if _same_part(mode_lo, mode_hi, r, s):  # else the shapes share no mode
-                    for j in range(mode_lo[r], mode_hi[r]):
+                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
                         total += shapes[r, j] * shapes[s, j] * inv_s[j]
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
@@ -337,7 +338,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     row1 = r
                 else:
                     c = mult[r]
-                    for j in range(mode_lo[r], mode_hi[r]):
+                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
                         free[j] -= inv_s[j] * shapes[r, j] * c
         c0 = mult[row0] if row0 >= 0 else 0.0
         c1 = mult[row1] if row1 >= 0 else 0.0
@@ -494,15 +495,25 @@ def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
 
 @njit(cache=True, fastmath=FASTMATH)
 def _flush_probes(batch, rows, lo, hi, count, probe, end):
-    """Add the modes' part to the probe displacements of the ``count`` steps before ``end``."""
-    for r in range(probe.shape[1]):
-        shape = rows[r]
-        for i in range(count):
-            total = 0.0
-            eta = batch[i, lo[r]:hi[r]]
-            for k in range(hi[r] - lo[r]):
-                total += eta[k] * shape[k]
-            probe[end - count + i, r] += total
+    """Add the modes' part to the probe displacements of the ``count`` steps before ``end``: one
+    matrix product (BLAS) per part, over the probes on it and its own modes only."""
+    n_q = probe.shape[1]
+    done = np.zeros(n_q, dtype=np.bool_)
+    for first in range(n_q):
+        if done[first]:
+            continue
+        a, b = lo[first], hi[first]
+        same = np.zeros(n_q, dtype=np.bool_)  # the probes on this part
+        for r in range(first, n_q):
+            same[r] = not done[r] and lo[r] == a and hi[r] == b
+        own = np.flatnonzero(same)
+        done |= same
+        if b > a:
+            eta = np.ascontiguousarray(batch[:count, a:b])
+            modal = np.dot(eta, np.ascontiguousarray(rows[own, :b - a].T))
+            for i in range(count):
+                for c in range(own.shape[0]):
+                    probe[end - count + i, own[c]] += modal[i, c]
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -23,6 +23,7 @@ line of any length.
 from __future__ import annotations
 
 import copy
+import hashlib
 import time
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -158,14 +159,18 @@ class Stepper:
         return np.where((weights != 0).any(axis=-1), part, -1)
 
     def _probe_residual(self, k: int) -> np.ndarray:
-        """(n_k, Q): the left-out modes' deflection of part k under a unit load at each probe on it."""
+        """(n_k, Q): the left-out modes' deflection of part k under a unit load at each probe on
+        it (a solve with the part's stiffness, cached as its modes are)."""
         s, model, part = self.system, self._models[k], self._parts[k]
         loads = np.zeros((len(s.probe_x), part.model.n_dofs))
         if not (self._probe_part == k).any():  # no probe on this part: no solve
             return np.zeros((part.model.n_dofs, len(s.probe_x)))
         for q in np.flatnonzero(self._probe_part == k):
             np.add.at(loads[q], s.probe_dofs[q] - part.dof_offset, s.probe_weights[q])
-        return np.ascontiguousarray(residual_columns(part.model, model.freqs, model.phi, loads).T)
+        key = (fingerprint(part.model.stiffness, part.model.mass, part.model.damping, part.model.support_dofs),
+               hashlib.sha256(loads.tobytes()).hexdigest(), len(model.freqs))
+        return cached(("probe residual", *key),
+                      lambda: (residual_columns(part.model, model.freqs, model.phi, loads).T,))[0]
 
     def _group(self, parts: tuple[int, ...]) -> _Group:
         group = self._groups.pop(parts, None) or self._stack(parts)
