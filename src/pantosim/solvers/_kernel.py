@@ -87,11 +87,11 @@ class Loads(NamedTuple):
 class Fixed(NamedTuple):
     """Fixed output points: probes and supports, modes and residual flexibility there."""
 
-    probe_rows: np.ndarray  # (Q, m_part) mode shapes at the probes: modes lo .. hi − 1 of each's part
+    probe_rows_t: np.ndarray  # (m_part, Q) mode shapes at the probes: modes lo .. hi − 1 of each's part
     probe_lo: np.ndarray  # (Q,) int
     probe_hi: np.ndarray  # (Q,) int
     probe_residual: np.ndarray  # (n_dofs, Q)
-    support_rows: np.ndarray  # (S, m_part), like the probes'
+    support_rows_t: np.ndarray  # (m_part, S), like the probes'
     support_lo: np.ndarray  # (S,) int
     support_hi: np.ndarray  # (S,) int
     support_residual: np.ndarray  # (n_dofs, S)
@@ -234,7 +234,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_hi = loads
-    probe_rows, probe_lo, probe_hi, probe_res, support_rows, support_lo, support_hi, support_res = fixed
+    probe_rows_t, probe_lo, probe_hi, probe_res, support_rows_t, support_lo, support_hi, support_res = fixed
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
@@ -375,7 +375,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 probe_batch[probed, j] = eta[j]
             probed += 1
             if probed == probe_batch.shape[0]:
-                _flush_probes(probe_batch, probe_rows, probe_lo, probe_hi, probed, o_probe, i + 1)
+                _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, i + 1)
                 probed = 0
         if step == sample and n_s > 0:
             sample += every
@@ -385,12 +385,12 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                 batch[batched, j] = eta[j]
             batched += 1
             if batched == batch.shape[0]:
-                _flush_supports(batch, batch_residual, support_rows, support_lo, support_hi, batched, support_max)
+                _flush_supports(batch, batch_residual, support_rows_t, support_lo, support_hi, batched, support_max)
                 batched = 0
     if batched > 0:
-        _flush_supports(batch, batch_residual, support_rows, support_lo, support_hi, batched, support_max)
+        _flush_supports(batch, batch_residual, support_rows_t, support_lo, support_hi, batched, support_max)
     if probed > 0:
-        _flush_probes(probe_batch, probe_rows, probe_lo, probe_hi, probed, o_probe, n)
+        _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, n)
     return -1
 
 
@@ -470,10 +470,20 @@ def _residual_deflection(residual, rdofs, rweights, force, fdofs, fweights, fval
                 out[row, r] += w * residual[dof, r]
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _part_product(batch, rows_t, count, a, b, points, whole):
+    """The modes' part of the batched samples at points ``points`` (columns of rows_t) of the part
+    with modes a .. b − 1: batch[:count, a:b] @ rows_t[:b − a, points], one BLAS product. For
+    ``whole`` (one part, every point) the arrays go to BLAS as they are, else copied contiguous."""
+    if whole:
+        return np.dot(batch[:count], rows_t)
+    return np.dot(np.ascontiguousarray(batch[:count, a:b]), np.ascontiguousarray(rows_t[:b - a][:, points]))
+
+
 @njit(cache=True, fastmath=FASTMATH)
-def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
+def _flush_supports(batch, batch_residual, rows_t, lo, hi, count, support_max):
     """Support displacements of the first ``count`` batched samples, modes plus residual,
-    folded into their running maxima: one matrix product (BLAS) per part, over its supports
+    folded into their running maxima: one matrix product per part, over its supports
     (consecutive, with the same modes) and its own modes only. Batching keeps the support mode
     shapes, larger than the L1 cache, from evicting the step's working set at every sample."""
     n_s = support_max.shape[0]
@@ -484,9 +494,8 @@ def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
             last += 1
         a, b = lo[first], hi[first]
         if b > a:
-            eta = np.ascontiguousarray(batch[:count, a:b])
-            shapes_t = np.ascontiguousarray(rows[first:last, :b - a].T)
-            modal = np.dot(eta, shapes_t)
+            whole = first == 0 and last == n_s and a == 0 and b == batch.shape[1]
+            modal = _part_product(batch, rows_t, count, a, b, np.arange(first, last), whole)
             for i in range(count):
                 for r in range(last - first):
                     support_max[first + r] = max(support_max[first + r], modal[i, r] + batch_residual[i, first + r])
@@ -494,9 +503,9 @@ def _flush_supports(batch, batch_residual, rows, lo, hi, count, support_max):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _flush_probes(batch, rows, lo, hi, count, probe, end):
+def _flush_probes(batch, rows_t, lo, hi, count, probe, end):
     """Add the modes' part to the probe displacements of the ``count`` steps before ``end``: one
-    matrix product (BLAS) per part, over the probes on it and its own modes only."""
+    matrix product per part, over the probes on it and its own modes only."""
     n_q = probe.shape[1]
     done = np.zeros(n_q, dtype=np.bool_)
     for first in range(n_q):
@@ -509,8 +518,8 @@ def _flush_probes(batch, rows, lo, hi, count, probe, end):
         own = np.flatnonzero(same)
         done |= same
         if b > a:
-            eta = np.ascontiguousarray(batch[:count, a:b])
-            modal = np.dot(eta, np.ascontiguousarray(rows[own, :b - a].T))
+            modal = _part_product(batch, rows_t, count, a, b, own, own.shape[0] == n_q and a == 0
+                                  and b == batch.shape[1])
             for i in range(count):
                 for c in range(own.shape[0]):
                     probe[end - count + i, own[c]] += modal[i, c]

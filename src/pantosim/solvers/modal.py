@@ -244,7 +244,9 @@ class Stepper:
                                                     s.probe_weights[on])
                 probe_lo[on], probe_hi[on] = j, j + count
             d, j, c = d + size, j + count, c + n_s
-        return phi, band, _kernel.Fixed(probe_rows, probe_lo, probe_hi, probe_res, support_rows, support_lo,
+        # transposed for the kernel's batched products (BLAS takes them as they are)
+        return phi, band, _kernel.Fixed(np.ascontiguousarray(probe_rows.T), probe_lo, probe_hi, probe_res,
+                                        np.ascontiguousarray(support_rows.T), support_lo,
                                         support_hi, support_res)
 
     def _live(self, chunk: Chunk) -> tuple[np.ndarray, np.ndarray]:
