@@ -327,22 +327,16 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
                     qload_prev[collector[r]] -= force[r]
 
         # correct; update velocities and accelerations, and predict the next step in one pass:
-        # the first two rows in contact are folded into that pass, any others corrected before
-        row0 = row1 = -1
-        for r in range(n_r):
+        # rows 0 and 1 are folded into that pass, any others in contact corrected before
+        for r in range(2, n_r):
             if mult[r] != 0.0:
-                if row0 < 0:
-                    row0 = r
-                elif row1 < 0:
-                    row1 = r
-                else:
-                    c = mult[r]
-                    for j in range(mode_hi[r]):  # from 0, as in _shape_row
-                        free[j] -= inv_s[j] * shapes[r, j] * c
-        c0 = mult[row0] if row0 >= 0 else 0.0
-        c1 = mult[row1] if row1 >= 0 else 0.0
+                c = mult[r]
+                for j in range(mode_hi[r]):  # from 0, as in _shape_row
+                    free[j] -= inv_s[j] * shapes[r, j] * c
+        c0 = mult[0] if n_r > 0 else 0.0
+        c1 = mult[1] if n_r > 1 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
-                            shapes, max(row0, 0), c0, max(row1, 0), c1, alpha != 0.0 or i == n - 1)
+                            shapes, 0, c0, min(1, max(n_r, 1) - 1), c1, alpha != 0.0 or i == n - 1)
         for k in range(d):
             total = qfree[k]
             for r in range(n_r):
