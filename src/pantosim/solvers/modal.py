@@ -395,7 +395,9 @@ class Stepper:
                                 row_surface, self_residual, lo[a, stepped], hi[a, stepped])
             loads = _kernel.Loads(force_dofs, force_weights, chunk.force_values[a:b], chunk.force_surface[a:b],
                                   chunk.pantograph_load[a:b], response[a:b], force_hi[a:b])
-            call_out = ChunkOutputs(np.empty((b - a, len(stepped))), np.empty((b - a, len(stepped))),
+            every = len(stepped) == n_r  # then the kernel writes the chunk's outputs in place
+            call_out = ChunkOutputs(out.gap[a:b] if every else np.empty((b - a, len(stepped))),
+                                    out.collector[a:b] if every else np.empty((b - a, len(stepped))),
                                     out.force_wire[a:b], out.probe[a:b])
             active = state.active[stepped]
             started = time.perf_counter()
@@ -404,10 +406,11 @@ class Stepper:
             if timed:
                 self.info["loop_time_s"] += time.perf_counter() - started
             state.active[stepped] = active
-            out.gap[a:b, stepped], out.collector[a:b, stepped] = call_out.gap, call_out.collector
-            # a row off every bar: its head is where the head's stepped row has it, its surface far above
-            out.collector[a:b, absent] = call_out.collector[:, head_row]
-            out.gap[a:b, absent] = out.collector[a:b, absent] - chunk.row_surface[a:b, absent]
+            if not every:
+                out.gap[a:b, stepped], out.collector[a:b, stepped] = call_out.gap, call_out.collector
+                # a row off every bar: its head is where the head's stepped row has it, its surface far above
+                out.collector[a:b, absent] = call_out.collector[:, head_row]
+                out.gap[a:b, absent] = out.collector[a:b, absent] - chunk.row_surface[a:b, absent]
             if failed >= 0:
                 self._keep_state(group, state)
                 raise SimulationDiverged(float(chunk.time[a + failed]), float(chunk.train_x[a + failed]),
