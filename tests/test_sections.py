@@ -88,6 +88,20 @@ def test_past_its_ramp_a_bar_carries_no_force():
     assert first[(x > 26) & (x < 29)].min() > 0 and second[(x > 26) & (x < 29)].min() > 0  # shared inside
 
 
+def test_the_lowest_bar_s_surface_is_its_static_height_plus_its_irregularity():
+    # irregularity() picks the lower bar only where two overlap, surface_height() and
+    # static_height() locate both everywhere: they must name the same bar at every point
+    ramp = {"length": 2.0, "rise": 0.03}
+    line = build_catenary(make_case(two_sections(end_ramps=ramp, wear={"amplitude": 1e-3, "wavelength": 0.7}),
+                                    PANTOGRAPH, {"speed_kmh": 5.0}).catenary)
+    x = np.linspace(0.0, 56.0, 20001)
+    rise = line.irregularity(x)
+    np.testing.assert_allclose(line.surface_height(x) - line.static_height(x), rise, rtol=0, atol=1e-15)
+    inside = (x > 24.0) & (x < 32.0)
+    assert set(line.section_index(x[inside])) == {0, 1}  # the lower bar changes in the overlap
+    assert rise[inside].max() > 1e-3  # a ramp's rise, not the wear alone, is met there
+
+
 def test_one_explicit_section_is_the_line_without_sections():
     plain = bar(n_spans=5, support_height_std=1e-3, seed=7, end_ramps={"length": 2.0, "rise": 0.02},
                 joints=[{"every": 12.0, "offset": 4.0, "mass": 3.0, "stiffness_factor": 0.5, "misalignment_std": 5e-4}])

@@ -128,6 +128,13 @@ class Line:
         return tuple(np.where(lower[..., None] if a.ndim > x.ndim else lower, b, a)
                      for a, b in ((getattr(slot, name) for slot in slots) for name in fields))
 
+    def _sections_over(self, x: np.ndarray, bar: int) -> np.ndarray:
+        """The section of slot ``bar`` over each x (on the line), −1 for none, as the slot's mesh
+        decides: a section's ends its own, and a section starting where another ends the later."""
+        own = np.arange(bar, len(self.sections), 2)
+        k = np.clip(np.searchsorted(self.starts[own], x, side="right") - 1, 0, len(own) - 1)
+        return np.where((x >= self.starts[own][k]) & (x <= self.ends[own][k]), own[k], -1)
+
     def _on_line(self, x) -> np.ndarray:
         """``x`` as floats, clipped onto the line within rounding (as a bar's mesh takes its
         ends); positions farther off raise OutsideStructure."""
@@ -161,7 +168,20 @@ class Line:
         return self._lowest(self._on_line(x), "static")[0]
 
     def irregularity(self, x: np.ndarray) -> np.ndarray:
-        return self._lowest(self._on_line(x), "irregularity")[0]
+        """The lowest bar's irregularities at x, m. Only where two bars overlap is the lower one
+        located; elsewhere the one bar's irregularity is its own (no mesh pass)."""
+        x = self._on_line(x)
+        over = [self._sections_over(x, bar) for bar in range(self.bars)]
+        section = over[0] if self.bars == 1 else np.where(over[0] >= 0, over[0], over[1])
+        if self.bars == 2 and ((over[0] >= 0) & (over[1] >= 0)).any():
+            both = (over[0] >= 0) & (over[1] >= 0)
+            section[both] = self._lowest(x[both], "section")[0]
+        if (section < 0).any():
+            raise OutsideStructure(f"x = {x[section < 0].flat[0]:g} m lies under no bar of the line")
+        out = np.zeros(x.shape)
+        for k, here in _by_section(section):
+            out[here] = self.sections[k].irregularity(x[here] - self.starts[k])
+        return out
 
 
 class _Points(NamedTuple):

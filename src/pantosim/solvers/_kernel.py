@@ -295,6 +295,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
             if r > 0:
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
+                # rows on different parts read zeros: the stacked band is zero across parts
                 residual = _residual_pair(band, rdofs, rweights, i, r - 1, r)
                 h[r - 1, r] = h[r, r - 1] = cross + link + residual / weight
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)

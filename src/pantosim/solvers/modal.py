@@ -17,7 +17,8 @@ are stepped: a part joins when the foremost contact point reaches it (it was at 
 and leaves SECTION_LINGER_S after the rearmost has passed it, its supports' maxima final (a
 part with a probe or fixed rows is stepped throughout). The kernel then runs on the live parts
 stacked, each row's mode loop restricted to its own part's modes, so a step costs the same on a
-line of any length.
+line of any length; a row off every bar (a strip's row on the slot with no section there)
+carries nothing and is left out of the kernel call, its outputs following from its head's.
 """
 
 from __future__ import annotations
@@ -389,8 +390,10 @@ class Stepper:
             row_dofs, row_weights, row_surface, self_residual = self._gathered(group, chunk.row_dofs[a:b],
                                                                           chunk.row_weights[a:b],
                                                                           chunk.row_surface[a:b], stepped)
-            force_dofs, force_weights, _, _ = self._gathered(group, chunk.force_dofs[a:b], chunk.force_weights[a:b],
-                                                        chunk.force_surface[a:b], np.arange(n_f))
+            force_dofs, force_weights = chunk.force_dofs[a:b], chunk.force_weights[a:b]
+            if n_f:  # moving forces, renumbered into the stack
+                force_dofs, force_weights, _, _ = self._gathered(group, force_dofs, force_weights,
+                                                                 chunk.force_surface[a:b], np.arange(n_f))
             rows = _kernel.Rows(s.rows.collector[stepped], s.rows.stiffness[stepped], row_dofs, row_weights,
                                 row_surface, self_residual, lo[a, stepped], hi[a, stepped])
             loads = _kernel.Loads(force_dofs, force_weights, chunk.force_values[a:b], chunk.force_surface[a:b],
@@ -456,8 +459,10 @@ def _stepped_rows(surface: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector
     absent surface far above the head: they carry nothing) that share their head with a stepped
     row. Returns the stepped rows, the others, and for each other the position among the stepped
     of a row on its head."""
-    off = (lo == hi) & (surface >= ABSENT_HEIGHT).all(axis=0) & (collector >= 0)
-    off &= np.isin(collector, collector[~off])
+    off = lo == hi
+    if off.any():  # (a single bar's rows never are: no set operations per call)
+        off &= (surface >= ABSENT_HEIGHT).all(axis=0) & (collector >= 0)
+        off &= np.isin(collector, collector[~off])
     stepped, absent = np.flatnonzero(~off), np.flatnonzero(off)
     head_row = np.array([np.flatnonzero(collector[stepped] == collector[r])[0] for r in absent], dtype=np.int64)
     return stepped, absent, head_row
