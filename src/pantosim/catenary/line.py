@@ -171,13 +171,14 @@ class Line:
         """The lowest bar's irregularities at x, m. Only where two bars overlap is the lower one
         located; elsewhere the one bar's irregularity is its own (no mesh pass)."""
         x = self._on_line(x)
-        over = [self._sections_over(x, bar) for bar in range(self.bars)]
-        section = over[0] if self.bars == 1 else np.where(over[0] >= 0, over[0], over[1])
-        if self.bars == 2 and ((over[0] >= 0) & (over[1] >= 0)).any():
-            both = (over[0] >= 0) & (over[1] >= 0)
+        # the sections over x: the last to start at or before it, and the one before if it reaches x
+        # (sections are in order, and no three overlap)
+        last = np.searchsorted(self.starts, x, side="right") - 1
+        section = np.where(x <= self.ends[last], last, last - 1)  # x lies on the line: one of them
+        before = np.maximum(last - 1, 0)
+        both = (section == last) & (last > 0) & (x <= self.ends[before])
+        if both.any():
             section[both] = self._lowest(x[both], "section")[0]
-        if (section < 0).any():
-            raise OutsideStructure(f"x = {x[section < 0].flat[0]:g} m lies under no bar of the line")
         out = np.zeros(x.shape)
         for k, here in _by_section(section):
             out[here] = self.sections[k].irregularity(x[here] - self.starts[k])
