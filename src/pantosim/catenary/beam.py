@@ -1,5 +1,6 @@
-"""Euler–Bernoulli beam element with cubic Hermite shape functions (two DOFs per node: w, θ);
-the shape functions themselves are evaluated, compiled, in ``_mesh.hermite_locate``.
+"""Euler–Bernoulli beam element with cubic Hermite shape functions (two DOFs per node: w, θ),
+bending and, for a tensioned wire, axial tension; the shape functions themselves are
+evaluated, compiled, in ``_mesh.hermite_locate``.
 
 All functions are vectorised over elements or evaluation points.
 """
@@ -19,6 +20,21 @@ def stiffness(bending_stiffness, h) -> np.ndarray:
         [6 * h, 4 * h * h, -6 * h, 2 * h * h],
         [-12 * one, -6 * h, 12 * one, -6 * h],
         [6 * h, 2 * h * h, -6 * h, 4 * h * h],
+    ])
+
+
+def geometric_stiffness(tension, h) -> np.ndarray:
+    """Element stiffness matrices (..., 4, 4) of an axial tension T (N, one value or one per
+    element; positive pulls) over element lengths ``h`` (m): the consistent geometric stiffness
+    of the cubic Hermite element, the work T/2·∫w'² dx of the transverse deflection. A taut
+    wire is its bending stiffness plus this."""
+    h = np.asarray(h, dtype=float)[..., None, None]
+    one = np.ones_like(h)
+    return np.asarray(tension, dtype=float)[..., None, None] / (30 * h) * np.block([
+        [36 * one, 3 * h, -36 * one, 3 * h],
+        [3 * h, 4 * h * h, -3 * h, -h * h],
+        [-36 * one, -3 * h, 36 * one, -3 * h],
+        [3 * h, -h * h, -3 * h, 4 * h * h],
     ])
 
 
