@@ -99,6 +99,10 @@ def test_the_lowest_bar_s_surface_is_its_static_height_plus_its_irregularity():
     np.testing.assert_allclose(line.surface_height(x) - line.static_height(x), rise, rtol=0, atol=1e-15)
     inside = (x > 24.0) & (x < 32.0)
     assert set(line.section_index(x[inside])) == {0, 1}  # the lower bar changes in the overlap
+    ends = np.concatenate([x, [0.0, 24.0, 32.0, 56.0]])  # each bar's ends, exactly
+    for bar in (0, 1):  # a slot's section is where its contact surface is, ends included
+        on = line.section_index(ends, bar) >= 0
+        np.testing.assert_array_equal(on, line.geometry(ends, bar)[2] < 1.0)
     assert rise[inside].max() > 1e-3  # a ramp's rise, not the wear alone, is met there
 
 

@@ -71,7 +71,7 @@ class Line:
         """The section of slot ``bar`` over each x (−1: none); without ``bar``, the section of
         the lowest contact surface there."""
         x = self._on_line(x)
-        return self._lowest(x, "section")[0] if bar is None else self._slot(x, bar).section
+        return self._lowest(x, "section")[0] if bar is None else self._sections_over(x, bar)
 
     @cached_property
     def _slot_meshes(self) -> list[_SlotMesh]:
