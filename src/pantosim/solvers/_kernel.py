@@ -596,12 +596,12 @@ def gather_points(dofs, weights, surface, columns, dof_part, dof_shift, band, ou
 
 
 @njit(cache=True)
-def clear_moved_rows(work, mode_lo, mode_hi):
+def clear_moved_rows(shapes, shape_lo, shape_hi, mode_lo, mode_hi):
     """Before a call whose shapes rows (its contact rows, then its moving forces) have modes
     mode_lo .. mode_hi − 1 (R + F,): clear the old modes of the shapes rows whose modes changed
     (a row onto another part, or none; a force's row holds every mode), so that each stays zero
-    outside its modes. (A test per step inside the loop slowed it by a third.)"""
-    shapes, shape_lo, shape_hi = work.shapes, work.shape_lo, work.shape_hi
+    outside its modes. (A test per step inside the loop slowed it by a third.) The work's
+    arrays come one by one: a whole Work costs a dozen array conversions per call."""
     for r in range(shape_lo.shape[0]):
         if mode_lo[r] != shape_lo[r] or mode_hi[r] != shape_hi[r]:
             shapes[r, shape_lo[r]:shape_hi[r]] = 0.0

@@ -386,7 +386,8 @@ class Stepper:
             shape_lo, shape_hi = np.zeros(n_r + n_f, dtype=np.int64), np.zeros(n_r + n_f, dtype=np.int64)
             shape_lo[:len(stepped)], shape_hi[:len(stepped)] = lo[a, stepped], hi[a, stepped]
             shape_hi[len(stepped):len(stepped) + n_f] = len(group.omega2)
-            _kernel.clear_moved_rows(group.work, shape_lo, shape_hi)
+            work = group.work
+            _kernel.clear_moved_rows(work.shapes, work.shape_lo, work.shape_hi, shape_lo, shape_hi)
             row_dofs, row_weights, row_surface, self_residual = self._gathered(group, chunk.row_dofs[a:b],
                                                                           chunk.row_weights[a:b],
                                                                           chunk.row_surface[a:b], stepped)
@@ -470,6 +471,8 @@ def _stepped_rows(surface: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector
 
 def _runs(rows: np.ndarray) -> list[tuple[int, int]]:
     """(first, end) of each run of equal consecutive rows of ``rows`` (n, k)."""
+    if len(rows) and (rows == rows[0]).all():  # the usual chunk: one run, found without index arrays
+        return [(0, len(rows))]
     cuts = [0, *(np.flatnonzero((rows[1:] != rows[:-1]).any(axis=1)) + 1), len(rows)]
     return list(zip(cuts[:-1], cuts[1:]))
 
