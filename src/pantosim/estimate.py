@@ -103,7 +103,7 @@ def footprint(case, solver: str | None = None) -> Footprint:
     per_step = 2 + pantographs + (2 * rows + forces if full else 0)
     histories = steps * (2 * per_step + 3 * pantographs + (3 * pantographs + rows + 1 if full else 0))
     histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step + 2 * rows)  # a chunk's geometry, loads, outputs
-    if size["sections"] > 1 and output.histories == "full" and output.keeps("contact_force_by_section"):
+    if size["sections"] > 1 and full and output.keeps("contact_force_by_section"):
         by_section = 2 * pantographs * size["sections"] * (steps // output.decimate + 1)  # and its copy
     else:
         by_section = 0

@@ -185,7 +185,7 @@ def _shape_row(phi, dofs, weights, i, point, free, inv_s, out, row, prev, hi):
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _same_part(mode_lo, mode_hi, a, b):
     """Whether rows a and b lie on the same part (rows on different parts, or with no weight on
-    any DOF, have no residual coupling: skip the band reads, which miss the cache)."""
+    any DOF, share no mode and no residual coupling: skip their loops and band reads)."""
     return mode_lo[a] == mode_lo[b] and mode_hi[a] == mode_hi[b] and mode_lo[a] < mode_hi[a]
 
 
@@ -301,13 +301,13 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         for r in range(n_r):  # pairs beyond neighbours (three or more rows)
             for s in range(r + 2, n_r):
                 total = 0.0
-                if _same_part(mode_lo, mode_hi, r, s):  # else the shapes share no mode
+                residual = 0.0
+                if _same_part(mode_lo, mode_hi, r, s):  # else the shapes share no mode, nor the band
                     for j in range(mode_hi[r]):  # from 0, as in _shape_row
                         total += shapes[r, j] * shapes[s, j] * inv_s[j]
+                    residual = _residual_pair(band, rdofs, rweights, i, r, s)
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
-                same = _same_part(mode_lo, mode_hi, r, s)
-                residual = _residual_pair(band, rdofs, rweights, i, r, s) if same else 0.0
                 h[r, s] = h[s, r] = total + link + residual / weight
         if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
             return i
@@ -337,7 +337,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, state, out, work):
         c0 = mult[0] if n_r > 0 else 0.0
         c1 = mult[1] if n_r > 1 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
-                            shapes, 0, c0, min(1, max(n_r, 1) - 1), c1, alpha != 0.0 or i == n - 1)
+                            shapes, c0, min(1, max(n_r, 1) - 1), c1, alpha != 0.0 or i == n - 1)
         for k in range(d):
             total = qfree[k]
             for r in range(n_r):
@@ -417,15 +417,15 @@ def _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, f
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
-                        shapes, row0, c0, row1, c1, keep):
-    """Correct ``free`` by the contact multipliers of shapes rows ``row0`` and ``row1`` (c0, c1),
+                        shapes, c0, row1, c1, keep):
+    """Correct ``free`` by the contact multipliers of shapes rows 0 and ``row1`` (c0, c1),
     take it as the step's result (Newmark update of velocity and acceleration), then predict
     the next step as ``_predict`` does. Velocities and accelerations are stored only if
     ``keep`` (HHT, or the call's last step): the prediction alone carries them on."""
     dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
     for j in range(eta.shape[0]):  # alpha and keep are loop-invariant: LLVM unswitches the branches
-        new = free[j] - inv_s[j] * (c0 * shapes[row0, j] + c1 * shapes[row1, j])
+        new = free[j] - inv_s[j] * (c0 * shapes[0, j] + c1 * shapes[row1, j])
         acc = a0 * (new - upred[j])
         vel = vpred[j] + gamma * dt * acc
         if keep:

@@ -461,7 +461,7 @@ def _stepped_rows(surface: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector
     row. Returns the stepped rows, the others, and for each other the position among the stepped
     of a row on its head."""
     off = lo == hi
-    if off.any():  # (a single bar's rows never are: no set operations per call)
+    if off.any():  # (rarely: a line's slot with no bar, or a point at a held node)
         off &= (surface >= ABSENT_HEIGHT).all(axis=0) & (collector >= 0)
         off &= np.isin(collector, collector[~off])
     stepped, absent = np.flatnonzero(~off), np.flatnonzero(off)
