@@ -161,3 +161,53 @@ def test_self_residual_pass_equals_the_band_lookup(ends):
     np.testing.assert_array_equal(gathered_weights, weights)
     np.testing.assert_allclose(diagonal, np.diagonal(pairs, axis1=1, axis2=2), rtol=1e-12, atol=0)
     assert (diagonal >= -1e-15 * diagonal.max()).all() and diagonal.max() > 0  # a flexibility (0 where held)
+
+
+def _soft_flexible(force: float, x: float, solver: str):
+    """Three 50 m spans of wires softer than EN 50318's, under one moving force at rest at x."""
+    catenary = {"type": "flexible", "span": 50.0, "n_spans": 3,
+                "contact_wire": {"tension": 10000.0, "bending_stiffness": 150.0, "mass_per_length": 1.0},
+                "messenger_wire": {"tension": 8000.0, "bending_stiffness": 100.0, "mass_per_length": 1.0},
+                "droppers": {"positions": [5.0, 15.0, 25.0, 35.0, 45.0], "stiffness": 80000.0},
+                "steady_arm": {"stiffness": 250.0}, "messenger_support": {"stiffness": 40000.0}}
+    return make_case(catenary, [{"name": "p", "model": "force", "uplift": {"static": force}}],
+                     {"speed_kmh": 1.0, "start": x, "end": x + 0.001, "skip_spans": 0, "dt": 1e-3,
+                      "solver": solver})
+
+
+def _static_start(case):
+    """The wire's height under each pantograph and every row's force at step 0 (the statics)."""
+    from pantosim.simulator import Simulator
+
+    dataset = Simulator(case).result().dataset
+    rows = dataset.row_force.values[:, 0] if "row_force" in dataset else np.zeros(0)
+    return dataset.wire_height.values[0, 0], rows
+
+
+@pytest.mark.parametrize("x,force", [(55.0, 200.0), (60.0, 400.0), (72.5, 300.0)])
+def test_modal_static_elasticity_under_a_moving_force_is_the_direct_solvers(x, force):
+    # the left-out modes' static share of a moving force reaches the rows' gaps (contact and
+    # droppers): at the default cut-off the rise per newton and the dropper tensions are exact
+    rises, tensions = {}, {}
+    for solver in ("direct", "modal"):
+        loaded, rows = _static_start(_soft_flexible(force, x, solver))
+        unloaded, _ = _static_start(_soft_flexible(1.0, x, solver))
+        rises[solver], tensions[solver] = (loaded - unloaded) / (force - 1.0), rows
+    assert rises["modal"] == pytest.approx(rises["direct"], rel=1e-3)
+    np.testing.assert_allclose(tensions["modal"], tensions["direct"], rtol=1e-3, atol=1e-3)
+    if force >= 400.0:  # the case that slackens droppers: the exact set of slack ones
+        assert np.array_equal(tensions["modal"] == 0, tensions["direct"] == 0)
+        assert (tensions["direct"] == 0).sum() >= 2
+
+
+def test_modal_static_elasticity_under_a_moving_force_on_the_rigid_bar():
+    heights = {}
+    for solver in ("direct", "modal"):
+        for force in (1.0, 300.0):
+            case = make_case(line(), [{"name": "p", "model": "force", "uplift": {"static": force}}],
+                             {"speed_kmh": 1.0, "start": 30.0, "end": 30.001, "skip_spans": 0, "dt": 1e-3,
+                              "solver": solver})
+            heights[solver, force] = _static_start(case)[0]
+    rise = {s: (heights[s, 300.0] - heights[s, 1.0]) / 299.0 for s in ("direct", "modal")}
+    assert rise["modal"] == pytest.approx(rise["direct"], rel=1e-3)
+

@@ -300,7 +300,8 @@ class Stepper:
         shapes = _mode_rows(group.phi, dofs, fixed.weights)
         cross = (shapes * inv_s) @ group.phi.T + residual / weight
         h = np.einsum("gk,fgk->fg", fixed.weights, cross[:, dofs])
-        return _kernel.Structure(shapes, 0.5 * (h + h.T), np.ascontiguousarray(cross))
+        return _kernel.Structure(shapes=shapes, h=0.5 * (h + h.T), cross=np.ascontiguousarray(cross),
+                                 residual=np.ascontiguousarray(residual))
 
     def _structure_residual(self, group: _Group, dofs: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """G·N (F, n_stack) of the structure's rows: each part's left-out modes under a unit load
