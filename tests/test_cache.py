@@ -71,3 +71,39 @@ def test_disk_cache_keeps_the_most_recent_files_within_its_limit(folder, monkeyp
     modes.catenary_modes(_model(bending_stiffness=2e5), cutoff_hz=200.0)
     remaining = list(folder.glob("modes-*.npz"))
     assert len(remaining) == 1 and remaining[0] != first
+
+
+def _replant(path, change):
+    """Rewrite one of our cache files with its arrays changed by ``change``, tag kept (a
+    poisoned file that passes every check of form)."""
+    with np.load(path) as data:
+        arrays = [data[f"arr_{i}"] for i in range(len(data.files) - 1)]
+        tag = data[cache.TAG]
+    with open(path, "wb") as handle:
+        np.savez(handle, *change(arrays), **{cache.TAG: tag})
+
+
+@pytest.mark.parametrize("poison", ["halved frequencies", "scaled shapes", "swapped shapes"])
+def test_poisoned_modes_on_disk_are_recomputed(folder, monkeypatch, poison):
+    first = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    (path,) = folder.glob("modes-*.npz")
+    changes = {"halved frequencies": lambda a: [a[0] / 2, a[1]],
+               "scaled shapes": lambda a: [a[0], 1.5 * a[1]],
+               "swapped shapes": lambda a: [a[0], a[1][:, ::-1]]}
+    _replant(path, changes[poison])
+    monkeypatch.setattr(cache, "_MEMORY", {})
+    second = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    assert all(np.array_equal(a, b) for a, b in zip(first, second))
+    monkeypatch.setattr(cache, "_MEMORY", {})
+    monkeypatch.setattr(modes, "_compute", _no_eigensolver)  # the file was rewritten whole
+    assert all(np.array_equal(a, b) for a, b in zip(first, modes.catenary_modes(_model(), cutoff_hz=200.0)))
+
+
+@pytest.mark.parametrize("content", [b"", b"PK\x03\x04 not a zip", b"\x00" * 4096])
+def test_a_malformed_cache_file_is_recomputed_on_the_next_run(folder, monkeypatch, content):
+    first = modes.catenary_modes(_model(), cutoff_hz=200.0)
+    (path,) = folder.glob("modes-*.npz")
+    path.write_bytes(content)
+    for _ in range(2):  # once recomputed, and then read as it was rewritten
+        monkeypatch.setattr(cache, "_MEMORY", {})
+        assert all(np.array_equal(a, b) for a, b in zip(first, modes.catenary_modes(_model(), cutoff_hz=200.0)))

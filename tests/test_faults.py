@@ -18,6 +18,7 @@ from test_cli import VALID
 from test_study import BASE, SLOW_BASE
 
 from pantosim import CaseError, load_case, open_result, simulate, study
+from pantosim._ownership import claim, write_marker
 from pantosim.cli import main
 from pantosim.results import Result
 from pantosim.study import load_study, run_study
@@ -41,7 +42,7 @@ def test_a_failed_save_leaves_the_previous_run_whole(tmp_case, tmp_path, monkeyp
     path, out = tmp_case(VALID), tmp_path / "out"
     assert invoke("run", path, "--out", out, "--quiet").exit_code == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert set(before) == {"result.nc", "summary.json", "timeseries.csv"}
+    assert set(before) == {"result.nc", "summary.json", "timeseries.csv", ".pantosim.json"}
 
     def fail(self, target):
         raise OSError(errno.EIO, "injected write failure")
@@ -56,11 +57,12 @@ def test_a_failed_save_leaves_the_previous_run_whole(tmp_case, tmp_path, monkeyp
 def test_a_new_run_replaces_every_file_and_dead_writers_leftovers_go(tmp_case, tmp_path):
     path, out = tmp_case(VALID), tmp_path / "out"
     assert invoke("run", path, "--out", out, "--quiet").exit_code == 0
-    stale = tmp_path / ".out.999999999.abcd.part"  # a staging folder whose writer died
+    stale = tmp_path / ".out.999999999.abcd.part"  # a staging folder of ours whose writer died
     stale.mkdir()
+    write_marker(stale, "staging")
     assert invoke("run", path, "--out", out, "--quiet", "--set", "run.speed_kmh=60").exit_code == 0
     assert not stale.exists()
-    assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv"}
+    assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv", ".pantosim.json"}
     assert json.loads((out / "summary.json").read_text())["run"]["speed_kmh"] == 60
 
 
@@ -70,7 +72,7 @@ def test_a_folder_that_is_not_a_run_is_never_replaced(tmp_case, tmp_path):
     mine.mkdir()
     (mine / "notes.txt").write_text("an engineer's own file")
     result = invoke("run", path, "--out", mine, "--quiet")
-    assert result.exit_code == 2 and "not a run's (notes.txt)" in result.output
+    assert result.exit_code == 2 and "not a pantosim run folder" in result.output
     assert [p.name for p in mine.iterdir()] == ["notes.txt"]
     afile = tmp_path / "afile"
     afile.write_text("x")
@@ -245,7 +247,7 @@ def test_damaged_finished_cases_are_recomputed_on_resume(tmp_path):
 def test_a_second_study_on_the_same_folder_is_refused(tmp_path):
     path = write_study(tmp_path, [40, 60])
     out = tmp_path / "out"
-    out.mkdir()
+    claim(out, "study")  # as the first study does before it takes the lock
     with study._study_lock(out):
         with pytest.raises(CaseError, match="another study is running"):
             run_study(load_study(path), out, workers=1)

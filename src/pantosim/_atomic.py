@@ -2,7 +2,9 @@
 it, so a reader only ever sees the old or the new, complete.
 
 Staging names carry the writer's process id (``.<name>.<pid>.<random>.part``), so that the
-leftovers of a writer that died are recognised and removed, and a live writer's are not.
+leftovers of a writer that died are recognised and removed, and a live writer's are not. A
+name proves nothing, though: a staging folder is swept only if it carries our marker
+(``_ownership``), and staging files only inside folders that are ours.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import shutil
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
+
+from ._ownership import marker_of, write_marker
 
 _STAGING = re.compile(r"^\..+\.(\d+)\.[^.]+\.part$")
 _RENAME_EXCHANGE = 2  # renameat2 flag (Linux): swap two paths in one step
@@ -46,14 +50,16 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 def folder_atomically(target: str | Path, *, sweep: bool = True) -> Iterator[Path]:
     """Yield an empty staging folder beside ``target``; when the block ends without error the
     staging folder replaces ``target`` as a whole (the old folder, if any, is removed).
-    ``sweep`` first removes dead writers' staging beside it (a study sweeps its cases' folder
-    once at its start instead: listing it per case would cost O(cases²))."""
+    ``sweep`` first removes dead writers' staging folders beside it (a study sweeps its cases'
+    folder once at its start instead: listing it per case would cost O(cases²)). The writer
+    replaces the staging folder's marker with that of its own kind."""
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     if sweep:
         clean_stale(target.parent)
     staging = Path(tempfile.mkdtemp(prefix=_prefix(target), suffix=".part", dir=target.parent))
     try:
+        write_marker(staging, "staging")  # so that a sweep knows it for ours if this writer dies
         yield staging
         os.chmod(staging, 0o777 & ~current_umask())  # mkdtemp makes 0700
         _swap_in(staging, target)
@@ -90,19 +96,22 @@ def _exchange(a: Path, b: Path) -> bool:
     return renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), _RENAME_EXCHANGE) == 0
 
 
-def clean_stale(folder: str | Path) -> None:
-    """Remove the staging files and folders in ``folder`` of writers that are no longer alive."""
+def clean_stale(folder: str | Path, *, files: bool = False) -> None:
+    """Remove the staging folders in ``folder`` of writers that are no longer alive, those that
+    carry our marker only; with ``files`` (for a folder that is ours) their staging files too."""
     try:
         entries = list(Path(folder).iterdir())
     except OSError:
         return
     for entry in entries:
         match = _STAGING.match(entry.name)
-        if match and not _alive(int(match.group(1))):
-            if entry.is_dir():
+        if not match or _alive(int(match.group(1))) or entry.is_symlink():
+            continue
+        if entry.is_dir():
+            if marker_of(entry) is not None:
                 shutil.rmtree(entry, ignore_errors=True)
-            else:
-                entry.unlink(missing_ok=True)
+        elif files and entry.is_file():
+            entry.unlink(missing_ok=True)
 
 
 def _prefix(path: Path) -> str:

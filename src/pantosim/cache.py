@@ -5,16 +5,21 @@ it is kept under a fingerprint of those matrices: in a small in-memory LRU cache
 ``.npz`` file in the cache folder, so that a second run of the same line (or a study worker)
 skips the eigensolver. The folder is ``$PANTOSIM_CACHE`` if set (``off`` disables the disk
 cache), else ``$XDG_CACHE_HOME/pantosim`` or ``~/.cache/pantosim``. Files are written
-atomically; an unreadable one is computed again and replaced. The folder is kept under
-DISK_LIMIT bytes by deleting the least recently used files, so that a Monte Carlo study over
-stiffnesses (new matrices in every case) cannot fill the disk.
+atomically, each with a tag naming our format and the file's own name, so that a file of the
+user's in that folder is never read as ours nor pruned. What is read back is checked: the tag,
+finite numbers, and the caller's ``check`` (modes: shapes and a residual of a few eigenpairs);
+a file that fails is computed again and replaced. The folder is kept under DISK_LIMIT bytes by
+deleting the least recently used of our files, so that a Monte Carlo study over stiffnesses
+(new matrices in every case) cannot fill the disk.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
-import zipfile
+import re
+import stat
 from collections.abc import Callable
 from pathlib import Path
 
@@ -25,7 +30,9 @@ from ._atomic import write_atomic
 
 MEMORY_SIZE = 8  # entries kept in memory (a sweep over speed or tolerances reuses them)
 DISK_LIMIT = 2**30  # bytes of cache files kept on disk
-FORMAT = "3"  # bump when the meaning of a cached value changes (3: residual columns (n_dofs, Q), C-ordered modes)
+FORMAT = "4"  # bump when the meaning of a cached value changes (4: files tagged as ours)
+TAG = "pantosim_cache"  # the array in each file that names our format and the file
+_OURS = re.compile(r"^[a-z ]+-[0-9a-f]{32}\.npz$")  # the names _path gives
 
 _MEMORY: dict = {}
 
@@ -74,12 +81,16 @@ def cache_dir() -> Path | None:
     return Path(base) / "pantosim"
 
 
-def cached(key: tuple, compute: Callable[[], tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
-    """``compute()`` (a tuple of arrays), memoised under ``key`` in memory and on disk.
-    Treat the returned arrays as read-only."""
+def cached(key: tuple, compute: Callable[[], tuple[np.ndarray, ...]],
+           check: Callable[[tuple[np.ndarray, ...]], bool] | None = None) -> tuple[np.ndarray, ...]:
+    """``compute()`` (a tuple of arrays), memoised under ``key`` in memory and on disk. A value
+    read from disk is used only if ``check(value)`` holds (when given); else it is computed
+    again and the file replaced. Treat the returned arrays as read-only."""
     value = _MEMORY.pop(key, None)
     if value is None:
         value = _from_disk(key)
+        if value is not None and check is not None and not _holds(check, value):
+            value = None
     if value is None:
         value = tuple(compute())
         _to_disk(key, value)
@@ -90,6 +101,13 @@ def cached(key: tuple, compute: Callable[[], tuple[np.ndarray, ...]]) -> tuple[n
     return value
 
 
+def _holds(check, value) -> bool:
+    try:
+        return bool(check(value))
+    except (ValueError, IndexError, TypeError, ArithmeticError):  # a value of the wrong shape or kind
+        return False
+
+
 def _path(key: tuple) -> Path | None:
     folder = cache_dir()
     if folder is None:
@@ -98,17 +116,39 @@ def _path(key: tuple) -> Path | None:
     return folder / f"{key[0]}-{name}.npz"
 
 
+def _tag(path: Path) -> str:
+    return f"pantosim-cache/{FORMAT} {path.name}"
+
+
 def _from_disk(key: tuple):
     path = _path(key)
-    if path is None or not path.is_file():
+    if path is None:
         return None
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            value = tuple(data[f"arr_{i}"] for i in range(len(data.files)))
+    value = _read_ours(path)
+    if value is None:
+        return None
+    if not all(v.dtype.kind in "fiub" and (v.dtype.kind != "f" or np.isfinite(v).all()) for v in value):
+        return None
+    with contextlib.suppress(OSError):
         os.utime(path)  # recently used: pruned last
-        return value
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
-        return None  # damaged or foreign: computed again and rewritten
+    return value
+
+
+def _read_ours(path: Path, *, tag_only: bool = False):
+    """The arrays of one of our cache files (or, with ``tag_only``, True), None if it is not
+    ours: missing, a link or not a regular file, unreadable, damaged, or without our tag."""
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None
+        with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as data:  # our handle: closed on error
+            if TAG not in data.files or str(data[TAG]) != _tag(path):
+                return None
+            if tag_only:
+                return True
+            count = len(data.files) - 1
+            return tuple(data[f"arr_{i}"] for i in range(count))
+    except Exception:  # noqa: BLE001 - whatever numpy or zipfile make of a damaged file: not ours to use
+        return None
 
 
 def _to_disk(key: tuple, value: tuple) -> None:
@@ -118,7 +158,7 @@ def _to_disk(key: tuple, value: tuple) -> None:
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as handle:
-            np.savez(handle, *value)
+            np.savez(handle, *value, **{TAG: np.array(_tag(path))})
 
     try:
         write_atomic(path, write)
@@ -128,14 +168,18 @@ def _to_disk(key: tuple, value: tuple) -> None:
 
 
 def _prune(folder: Path) -> None:
-    """Delete the least recently used cache files until the rest fit in DISK_LIMIT."""
+    """Delete the least recently used of our cache files until they fit in DISK_LIMIT. Files
+    that are not ours (by name and by tag) are neither counted nor deleted."""
     entries = []
     for path in folder.glob("*.npz"):
+        if not _OURS.match(path.name):
+            continue
         try:
-            stat = path.stat()
+            info = os.lstat(path)
         except OSError:
             continue  # removed meanwhile by another process
-        entries.append((stat.st_mtime, stat.st_size, path))
+        if stat.S_ISREG(info.st_mode) and _read_ours(path, tag_only=True):
+            entries.append((info.st_mtime, info.st_size, path))
     total = sum(size for _, size, _ in entries)
     for _, size, path in sorted(entries):
         if total <= DISK_LIMIT:

@@ -29,6 +29,7 @@ from pydantic import (
 )
 
 from . import presets
+from ._reading import NotRegular, TooLarge, read_regular
 from .errors import CaseError
 
 # Strict scalars: a boolean or a string is never taken for a number (``speed_kmh = true`` is an
@@ -851,11 +852,12 @@ def read_toml(path: Path, *, key: str | None = None, what: str = "the file") -> 
         return CaseError(reason, key=key) if key else CaseError(reason, file=str(path))
 
     try:
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise fail(f"{what} is {size / 2**20:.0f} MiB; a case or study file is at most "
-                       f"{MAX_FILE_BYTES / 2**20:.0f} MiB")
-        data = path.read_bytes()
+        data = read_regular(path, MAX_FILE_BYTES)
+    except TooLarge:
+        raise fail(f"{what} is larger than {MAX_FILE_BYTES / 2**20:.0f} MiB, the most a case or study file "
+                   "holds") from None
+    except NotRegular:
+        raise fail(f"{what} {str(path)!r} is not a regular file (a device, a FIFO or a folder)") from None
     except OSError as err:
         raise fail(f"cannot read {what} {str(path)!r} ({err.strerror})") from None
     if data.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\x00" in data:

@@ -331,6 +331,8 @@ def span_command(case_file, speed_kmh, out_dir, overrides):
     ]
     click.echo("\n".join(lines))
     if out_dir is not None:
+        from ._ownership import claim
         from .plots import span_curves
 
+        claim(out_dir, "span")  # a new or empty folder, or one span wrote: never the user's own figures
         click.echo(f"curves: {span_curves(case, out_dir)['png']}")

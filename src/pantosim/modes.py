@@ -24,7 +24,36 @@ def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | Non
     if (count is None) == (cutoff_hz is None):
         raise ValueError("give either count or cutoff_hz")
     key = ("modes", fingerprint(catenary.stiffness, catenary.mass), count, cutoff_hz)
-    return cached(key, lambda: _compute(catenary, count, cutoff_hz))
+    return cached(key, lambda: _compute(catenary, count, cutoff_hz),
+                  check=lambda value: modes_hold(catenary, *value, count=count, cutoff_hz=cutoff_hz))
+
+
+EIGEN_TOLERANCE = 1e-6  # relative residual of an eigenpair read back; solvers reach 1e-10 and better
+CHECKED_MODES = 3  # the first, a middle and the last mode
+
+
+def modes_hold(catenary, freqs, shapes, *, count=None, cutoff_hz=None) -> bool:
+    """Whether modes read back from the cache are this catenary's: shapes of the model's size,
+    ascending frequencies within the request, and a few eigenpairs that satisfy
+    K·φ = ω²·M·φ with φᵀ·M·φ = 1 (a planted or damaged file fails this)."""
+    k, m = catenary.stiffness, catenary.mass
+    n = k.shape[0]
+    if freqs.ndim != 1 or shapes.shape != (n, len(freqs)) or not np.all(np.diff(freqs) >= 0) or freqs[0] < 0:
+        return False
+    if count is not None and len(freqs) != min(count, n):
+        return False
+    if cutoff_hz is not None and len(freqs) and freqs[-1] > cutoff_hz:
+        return False
+    for j in sorted({0, len(freqs) // 2, len(freqs) - 1} if len(freqs) else ()):
+        phi = shapes[:, j]
+        k_phi, m_phi = k @ phi, m @ phi
+        omega2 = (2 * np.pi * freqs[j]) ** 2
+        scale = np.linalg.norm(k_phi) + omega2 * np.linalg.norm(m_phi)
+        if not np.linalg.norm(k_phi - omega2 * m_phi) <= EIGEN_TOLERANCE * scale:
+            return False
+        if not abs(phi @ m_phi - 1.0) <= EIGEN_TOLERANCE:
+            return False
+    return True
 
 
 def _compute(catenary, count, cutoff_hz):

@@ -12,8 +12,11 @@ import numpy as np
 
 from . import __version__
 from ._atomic import folder_atomically
+from ._ownership import MARKER, is_ours, refuse_link, write_marker
+from ._reading import is_regular
 from .contact import element_force
-from .errors import SimulationDiverged
+from .errors import CaseError, SimulationDiverged
+from .saved import check_summary, read_summary
 from .solvers.history import ChunkOutputs, History
 from .statistics import force_statistics, lowpass
 from .system import System
@@ -110,6 +113,7 @@ class Result:
         self.summary["files"] = {name: sha256(folder / name) for name in names.values()}
         names["summary"] = "summary.json"
         (folder / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n", encoding="utf-8")
+        write_marker(folder, "run", ident=self.summary.get("case_id"))
         return names
 
     def to_csv(self, path: str | Path) -> None:
@@ -287,22 +291,28 @@ def _force_by_section(system: System, train_x: np.ndarray, row_force: np.ndarray
     return out
 
 
-RUN_FILES = {"result.nc", "summary.json", "timeseries.csv"}
+RUN_FILES = {"result.nc", "summary.json", "timeseries.csv", MARKER}
 
 
 def check_replaceable(out: Path) -> None:
-    """A run replaces its output folder as a whole: refuse a folder that holds anything but a
-    run's files (``--out .`` must never empty a working directory)."""
-    from .errors import CaseError
+    """A run replaces its output folder as a whole: refuse anything but a new or empty folder
+    or one of our own runs (known by its marker, not by its file names) that holds nothing
+    else (``--out .`` must never empty a working directory)."""
 
+    refuse_link(out)
     if out.exists() and not out.is_dir():
         raise CaseError(f"{str(out)!r} is a file, not a folder", key="--out")
-    if out.is_dir():
-        foreign = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
-        if foreign:
-            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
-            raise CaseError(f"{str(out)!r} holds files that are not a run's ({shown}); a run replaces its folder "
-                            "as a whole, so give a new or empty folder, or a previous run's", key="--out")
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    if not is_ours(out, "run"):
+        raise CaseError(f"{str(out)!r} is not a pantosim run folder (it has no {MARKER} of a run) and is not "
+                        "empty; a run replaces its folder as a whole, so give a new or empty folder, or a "
+                        "previous run's", key="--out")
+    foreign = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise CaseError(f"{str(out)!r} holds files that are not a run's ({shown}); a run replaces its folder "
+                        "as a whole, so give a new or empty folder, or a previous run's", key="--out")
 
 
 def _statistics(force: np.ndarray, filtered: np.ndarray, reached: np.ndarray, start: float, end: float) -> dict:
@@ -361,25 +371,13 @@ def open_result(path: str | Path) -> Result:
     """Re-open a saved run: a run folder (summary.json, with result.nc when histories were
     kept) or a result.nc file. Files are checked against the SHA-256 recorded in summary.json;
     a damaged or foreign file raises CaseError."""
-    from .errors import CaseError
 
     path = Path(path)
     if path.is_dir():
-        try:
-            summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
-        except OSError:
-            raise CaseError("not a pantosim run folder (no readable summary.json)", file=str(path)) from None
-        except ValueError as err:
-            raise CaseError(f"summary.json is damaged ({err})", file=str(path)) from None
-        if not isinstance(summary, dict) or not {"pantographs", "run"} <= set(summary):
-            raise CaseError("summary.json is not a pantosim summary", file=str(path))
+        summary = read_summary(path / "summary.json")
         files = summary.get("files", {})
         for name, digest in files.items():
-            try:
-                intact = sha256(path / name) == digest
-            except OSError:
-                intact = False
-            if not intact:
+            if not is_regular(path / name) or sha256(path / name) != digest:
                 raise CaseError(f"{name} is missing or damaged (it does not match the SHA-256 in summary.json)",
                                 file=str(path))
         dataset = _load_dataset(path / "result.nc") if "result.nc" in files else None
@@ -387,16 +385,16 @@ def open_result(path: str | Path) -> Result:
     dataset = _load_dataset(path)
     try:
         summary = json.loads(dataset.attrs["summary_json"])
-    except (KeyError, ValueError):
+    except (KeyError, ValueError, TypeError):
         raise CaseError("not a pantosim result (no summary in its attributes)", file=str(path)) from None
-    return Result(dataset=dataset, summary=summary)
+    return Result(dataset=dataset, summary=check_summary(summary, str(path)))
 
 
 def _load_dataset(path: Path):
     import xarray as xr
 
-    from .errors import CaseError
-
+    if path.exists() and not is_regular(path):
+        raise CaseError("not a regular file (a device, a FIFO or a folder)", file=str(path))
     try:
         with xr.open_dataset(path) as ds:
             dataset = ds.load()

@@ -26,6 +26,7 @@ import json
 import math
 import os
 import signal
+import stat
 import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -37,7 +38,10 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ._atomic import clean_stale, folder_atomically, write_text_atomic
+from ._ownership import claim, is_ours, refuse_link
+from ._reading import is_regular, read_regular
 from .case import (
+    MAX_FILE_BYTES,
     Case,
     Count,
     FiniteFloat,
@@ -51,6 +55,7 @@ from .case import (
 from .errors import CaseError
 from .results import sha256
 from .sanity import sanity
+from .saved import read_summary
 
 STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
 WORKER_RETRIES = 1  # reruns of a case whose worker process died while running it
@@ -262,20 +267,22 @@ def finished_summary(out_dir: Path, item: StudyCase) -> dict | None:
     the one recorded. None otherwise (not run, or damaged: then it runs again)."""
     folder = out_dir / "cases" / item.case_id
     try:
-        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-        recorded = json.loads((folder / "case.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        summary = read_summary(folder / "summary.json")
+        recorded = json.loads(read_regular(folder / "case.json", MAX_FILE_BYTES))
+    except (CaseError, OSError, ValueError):
         return None
-    if not isinstance(summary, dict) or summary.get("case_id") != item.case_id:
+    if summary.get("case_id") != item.case_id or not is_ours(folder, "run"):
         return None
     if recorded != json.loads(json.dumps(item.case.to_toml_dict())):
         return None
-    files = summary.get("files")
-    if not isinstance(files, dict) or (item.case.output.histories == "full" and "result.nc" not in files):
+    files = summary.get("files", {})
+    if item.case.output.histories == "full" and "result.nc" not in files:
         return None
     for name, digest in files.items():
+        if not is_regular(folder / name):
+            return None
         try:
-            if sha256(folder / str(name)) != digest:
+            if sha256(folder / name) != digest:
                 return None
         except OSError:
             return None
@@ -293,11 +300,14 @@ def run_study(study: Study, out_dir: str | Path, *, workers: int | None = None, 
     finished by then stays on disk and in the outcome.
     """
     out = Path(out_dir)
+    claim(out, "study")  # a new or empty folder, or one of our studies: nothing of the user's is replaced
     cases_dir = out / "cases"
-    cases_dir.mkdir(parents=True, exist_ok=True)
+    for inner in (cases_dir, out / "failed"):
+        refuse_link(inner)
+    cases_dir.mkdir(exist_ok=True)
     with _study_lock(out):
-        clean_stale(cases_dir)  # staging folders of cases whose worker died
-        clean_stale(out)
+        clean_stale(cases_dir, files=True)  # staging of cases whose worker died (the folders are ours)
+        clean_stale(out, files=True)
         for marker in cases_dir.glob(".*.started"):
             marker.unlink(missing_ok=True)
         return _run_unlocked(study, out, workers, scheduler, progress)
@@ -355,7 +365,15 @@ def _study_lock(out: Path):
     """Hold ``out/.lock`` for the study's run; a second study on the folder is refused."""
     import fcntl
 
-    handle = open(out / ".lock", "a+")  # noqa: SIM115 - held for the block
+    try:  # never through a link planted in its place, and only a regular file
+        fd = os.open(out / ".lock", os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, 0o644)
+    except OSError as err:
+        raise CaseError(f"cannot open the study's lock {str(out / '.lock')!r} ({err.strerror}: a link or "
+                        "something else than a file is in its place)", key="--out") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise CaseError(f"the study's lock {str(out / '.lock')!r} is not a regular file", key="--out")
+    handle = os.fdopen(fd, "r+")
     try:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -575,6 +593,8 @@ def study_summary(out_dir: str | Path) -> list[dict]:
     if table.exists():
         import pandas as pd
 
+        if not is_regular(table):
+            raise CaseError("study.csv is not a regular file", file=str(out))
         try:
             frame = pd.read_csv(table)
         except Exception as err:  # noqa: BLE001 - whatever pandas makes of a damaged table
@@ -583,8 +603,8 @@ def study_summary(out_dir: str | Path) -> list[dict]:
     rows = []
     for path in sorted((out / "cases").glob("*/summary.json")):
         try:
-            summary = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            summary = read_summary(path)
+        except CaseError:
             continue
         for panto in summary.get("pantographs", []):
             rows.append({"case_id": path.parent.name, "pantograph": panto["name"],

@@ -70,7 +70,10 @@ def _part_model(model, cutoff: float) -> _PartModel:
     supports = model.support_dofs
     free = np.flatnonzero(supports >= 0)
     key = fingerprint(model.stiffness, model.mass, model.damping, supports)
-    band, support_res, cmod = cached(("modal model", key, cutoff), lambda: _modal_model(model, freqs, phi, free))
+    n, m = phi.shape
+    band, support_res, cmod = cached(("modal model", key, cutoff), lambda: _modal_model(model, freqs, phi, free),
+                                     check=lambda v: (v[0].shape[0] == n and v[0].ndim == 2 and v[0].shape[1] % 2
+                                                      and v[1].shape == (n, len(free)) and v[2].shape == (m,)))
     return _PartModel(freqs, phi, (2 * np.pi * freqs) ** 2, cmod, band, free,
                       np.ascontiguousarray(phi[supports[free]]), support_res)
 
@@ -170,8 +173,10 @@ class Stepper:
             np.add.at(loads[q], s.probe_dofs[q] - part.dof_offset, s.probe_weights[q])
         key = (fingerprint(part.model.stiffness, part.model.mass, part.model.damping, part.model.support_dofs),
                hashlib.sha256(loads.tobytes()).hexdigest(), len(model.freqs))
+        shape = (part.model.n_dofs, len(s.probe_x))
         return cached(("probe residual", *key),
-                      lambda: (residual_columns(part.model, model.freqs, model.phi, loads).T,))[0]
+                      lambda: (residual_columns(part.model, model.freqs, model.phi, loads).T,),
+                      check=lambda v: len(v) == 1 and v[0].shape == shape)[0]
 
     def _group(self, parts: tuple[int, ...]) -> _Group:
         group = self._groups.pop(parts, None) or self._stack(parts)
