@@ -81,9 +81,9 @@ def run(case_file, out_dir, overrides, solver, quiet):
         raise err.located(str(case_file)) from None
     for warning in result.summary["warnings"]:
         click.echo(f"warning: {case_file}: {warning}", err=True)
-    paths = result.save(out_dir)
+    result.save(out_dir)
     click.echo(format_summary(result.summary))
-    click.echo(f"results written to {paths['netcdf'].parent}/")
+    click.echo(f"results written to {out_dir}/")
 
 
 def _with_progress(job, quiet: bool):

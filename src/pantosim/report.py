@@ -147,6 +147,9 @@ def format_rows(rows: list[dict]) -> str:
 MAX_DRAWN = 12  # cases drawn in a report: all of a small study, the worst and typical of a large one
 
 
+DRAWN_VARIABLES = ("position", "contact_force_filtered")  # what the figures read of a case's result.nc
+
+
 def drawn_cases(cases: list, summaries: dict) -> list:
     """The finished cases with histories that a report draws: every one if there are at most
     MAX_DRAWN, else the worst half by σ/Fm (the largest over the pantographs) and the half
@@ -157,7 +160,8 @@ def drawn_cases(cases: list, summaries: dict) -> list:
         return max(values, default=0.0)
 
     kept = [item for item in cases
-            if item.case_id in summaries and "result.nc" in summaries[item.case_id].get("files", {})]
+            if item.case_id in summaries and "result.nc" in summaries[item.case_id].get("files", {})
+            and all(item.case.output.keeps(name) for name in DRAWN_VARIABLES)]
     if len(kept) <= MAX_DRAWN:
         return kept
     by_ratio = sorted(kept, key=ratio)

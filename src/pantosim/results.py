@@ -120,12 +120,14 @@ class Result:
         """Time histories as CSV: one row per step, one column per quantity and pantograph/probe."""
         ds = self.dataset
         columns = {"time_s": ds.time.values}
+        kept = [var for var in ("position", "contact_force", "contact_force_filtered", "head_displacement",
+                                "wire_height") if var in ds]  # output.variables may leave some out
         for name in ds.pantograph.values:
-            for var, unit in (("position", "m"), ("contact_force", "N"), ("contact_force_filtered", "N"),
-                              ("head_displacement", "m"), ("wire_height", "m")):
-                columns[f"{var}_{name}_{unit}"] = ds[var].sel(pantograph=name).values
-        for x in ds.probe.values:
-            columns[f"probe_displacement_{x:g}m_m"] = ds.probe_displacement.sel(probe=x).values
+            for var in kept:
+                columns[f"{var}_{name}_{UNITS[var]}"] = ds[var].sel(pantograph=name).values
+        if "probe_displacement" in ds:
+            for x in ds.probe.values:
+                columns[f"probe_displacement_{x:g}m_m"] = ds.probe_displacement.sel(probe=x).values
         header = ",".join(columns)
         data = np.column_stack(list(columns.values()))
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.9g")
