@@ -237,16 +237,47 @@ def test_inputs_set_before_the_first_step_restart_from_scratch(solver):
 
 
 @pytest.mark.parametrize("solver", ["modal", "direct"])
-def test_a_driven_input_that_overflows_stops_the_run_saying_when_and_where(solver):
-    """Non-finite or runaway values inside the time loop stop it (the case itself is sound)."""
-    from pantosim import SimulationDiverged
-
+def test_driven_inputs_keep_the_cases_types_and_limits_and_a_refused_one_changes_nothing(solver):
+    """set_speed and set_base take what a case file would: real, finite numbers within the
+    case's limits (a speed that would plan more steps than the budget too). A refused call
+    leaves the run exactly as it was."""
     case = make_case(line(), two_pantographs(), {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1, "solver": solver})
+    untouched = Simulator(case)
+    untouched.advance()
     sim = Simulator(case)
     sim.advance(steps=50)
-    sim.set_base("leading", 1e300, 1e300)  # a broken outside model
-    with pytest.raises(SimulationDiverged, match=r"diverged at t = 0\.01"):
-        sim.advance(steps=50)
+    for bad in ("30", True, None, float("nan"), float("inf"), -1.0, 0.0, 1e-9, 1e6):
+        with pytest.raises((TypeError, ValueError)):
+            sim.set_speed(bad)
+    for bad in ((1e300, 0.0), (0.0, 1e300), ("0.01", 0.0), (False, 0.0), (float("nan"), 0.0), (0.0, -np.inf)):
+        with pytest.raises((TypeError, ValueError)):
+            sim.set_base("leading", *bad)
+    with pytest.raises(KeyError):
+        sim.set_base(0, 0.0)
+    sim.advance()
+    assert_same(histories(untouched.result()), histories(sim.result()))
+
+
+def test_a_state_is_restored_only_by_the_simulator_that_made_it():
+    """Another simulator's state is refused, whole: of another speed (which would mislabel the
+    result), of the same case, or not a state at all; the direct solver refuses it at once."""
+    run = {"speed_kmh": 60.0, "dt": 2e-4, "skip_spans": 1}
+    slow = Simulator(make_case(line(), two_pantographs(), run))
+    slow.advance(steps=40)
+    foreign = slow.get_state()
+    for solver in ("modal", "direct"):
+        sim = Simulator(make_case(line(), two_pantographs(), {**run, "speed_kmh": 140.0}), solver=solver)
+        twin = Simulator(make_case(line(), two_pantographs(), {**run, "speed_kmh": 140.0}), solver=solver)
+        twin.advance(steps=40)
+        sim.advance(steps=40)
+        before = histories(sim.result())
+        for state in (foreign, twin.get_state(), "a state", None):
+            with pytest.raises((TypeError, ValueError)):
+                sim.set_state(state)
+        assert sim.step == 40
+        assert_same(before, histories(sim.result()))
+        sim.advance()
+        assert sim.result().summary["run"]["speed_kmh"] == 140.0
 
 
 def test_zones_have_statistics_of_their_own():

@@ -584,6 +584,12 @@ class PortalCatenary(_Strict):
         if rigid.element_length > rigid.span:
             found.append(("rigid.element_length", f"element_length {rigid.element_length} m is longer than the span "
                                                   f"{rigid.span} m"))
+        spacing = self.transition.length / self.transition.suspensions
+        if spacing > self.flexible.span:
+            found.append(("transition.length", f"the transition's {self.transition.suspensions} suspensions are "
+                                               f"{spacing:g} m apart, more than a span of the catenary "
+                                               f"({self.flexible.span:g} m): shorten the transition or give it more "
+                                               "suspensions"))
         if self.transition.element_length > self.transition.length / self.transition.suspensions:
             found.append(("transition.element_length", "element_length is longer than the spacing of the "
                                                        "transition's suspensions"))

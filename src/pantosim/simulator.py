@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import copy
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
-from .case import Case
+from .case import MAX_SPEED_KMH, MIN_SPEED_KMH, Case
 from .errors import CaseError
-from .estimate import budget_problems, chosen_solver
+from .estimate import budget_problems, chosen_solver, limits
 from .integrators import from_case
 from .results import check_chunk, chunk_forces, make_result
 from .sanity import sanity
@@ -40,13 +41,29 @@ CHUNK_STEPS = 16384  # steps per geometry chunk and kernel call (a few MB of geo
 
 @dataclass(frozen=True, eq=False)
 class SimulatorState:
-    """A full copy of a simulator's dynamic state (FMI's get/setFMUstate)."""
+    """A full copy of a simulator's dynamic state (FMI's get/setFMUstate). ``owner`` is the
+    identity of the simulator that made it: only that one takes it back."""
 
+    owner: str
     step: int
     solver_state: object
     trajectory: Trajectory
     bases: tuple
     n_steps: int
+
+
+MAX_BASE_DISPLACEMENT = 5.0  # m: a car body's height beyond any pantograph's working range
+MAX_BASE_VELOCITY = 50.0  # m/s vertical: far beyond any car body's motion
+
+
+def _real(value, what: str, unit: str) -> float:
+    """``value`` as a float if it is a real, finite number (not a bool or a string)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise TypeError(f"{what} must be a number in {unit}, got {value!r}")
+    value = float(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{what} must be finite, got {value!r} {unit}")
+    return value
 
 
 MAX_STATIC_RANGE = 2.0  # m: the heights of a contact line at rest stay within this of each other
@@ -77,6 +94,7 @@ class Simulator:
                  progress: Callable[[int, int], None] | None = None):
         started = time.perf_counter()
         self.case = case
+        self._identity = uuid.uuid4().hex  # what its states carry
         self.solver_name = chosen_solver(case, solver)
         refusals, warnings = sanity(case, self.solver_name)
         if self.solver_name != chosen_solver(case):  # the case's own solver was budgeted when it was validated
@@ -136,11 +154,20 @@ class Simulator:
 
     # ------------------------------------------------------------------ inputs
     def set_speed(self, speed: float) -> None:
-        """Run on at a constant ``speed`` (m/s) from the current step (overrides any profile)."""
-        if not np.isfinite(speed) or speed <= 0:
-            raise ValueError(f"speed must be positive and finite, got {speed!r} m/s")
-        self._trajectory = Trajectory.constant(self.position, float(speed), start_time=self.time)
-        self.n_steps = max(self._step + 1, steps_until(self._trajectory, self.case.travel[1], self.system.dt))
+        """Run on at a constant ``speed`` (m/s) from the current step (overrides any profile),
+        within the limits a case's speed has (MIN_SPEED_KMH to MAX_SPEED_KMH) and the step budget."""
+        speed = _real(speed, "speed", "m/s")
+        low, high = MIN_SPEED_KMH / 3.6, MAX_SPEED_KMH / 3.6
+        if not low <= speed <= high:
+            raise ValueError(f"speed must lie in [{low:.3g}, {high:.4g}] m/s ({MIN_SPEED_KMH:g} to {MAX_SPEED_KMH:g} "
+                             f"km/h), got {speed!r} m/s")
+        trajectory = Trajectory.constant(self.position, speed, start_time=self.time)
+        n_steps = max(self._step + 1, steps_until(trajectory, self.case.travel[1], self.system.dt))
+        max_steps = limits()[0]
+        if n_steps > max_steps:
+            raise ValueError(f"at {speed:g} m/s the run would take {n_steps:,} steps, above the limit of "
+                             f"{max_steps:,.0f} (PANTOSIM_MAX_STEPS)")
+        self._trajectory, self.n_steps = trajectory, n_steps
         if self._step == 0:
             self._start()
 
@@ -148,9 +175,14 @@ class Simulator:
         """Drive pantograph ``pantograph``'s car body at ``displacement`` (m, from its rest) and
         ``velocity`` (m/s) from the current step on, z_b = displacement + velocity·(t − now)."""
         names = [p.name for p in self.system.lumped]
-        if pantograph not in names:
+        if not isinstance(pantograph, str) or pantograph not in names:
             raise KeyError(f"no lumped pantograph {pantograph!r}; there are {', '.join(names) or 'none'}")
-        self._bases[names.index(pantograph)] = Still(float(displacement), float(velocity), since=self.time)
+        displacement = _real(displacement, "displacement", "m")
+        velocity = _real(velocity, "velocity", "m/s")
+        if abs(displacement) > MAX_BASE_DISPLACEMENT or abs(velocity) > MAX_BASE_VELOCITY:
+            raise ValueError(f"the car body's displacement and velocity must lie within ±{MAX_BASE_DISPLACEMENT:g} m "
+                             f"and ±{MAX_BASE_VELOCITY:g} m/s, got {displacement!r} m and {velocity!r} m/s")
+        self._bases[names.index(pantograph)] = Still(displacement, velocity, since=self.time)
         if self._step == 0:
             self._start()
 
@@ -189,11 +221,17 @@ class Simulator:
     # ------------------------------------------------------------------ state
     def get_state(self) -> SimulatorState:
         """A copy of the full dynamic state, to restore with ``set_state``."""
-        return SimulatorState(self._step, self._stepper.get_state(), self._trajectory, tuple(self._bases),
-                              self.n_steps)
+        return SimulatorState(self._identity, self._step, self._stepper.get_state(), self._trajectory,
+                              tuple(self._bases), self.n_steps)
 
     def set_state(self, state: SimulatorState) -> None:
-        """Go back (or forward) to a state from ``get_state``; the history after it is dropped."""
+        """Go back (or forward) to a state from this simulator's ``get_state``; the history after
+        it is dropped. Anything else (another simulator's state, of the same case or not) is
+        refused before anything changes: a state is restored whole or not at all."""
+        if not isinstance(state, SimulatorState):
+            raise TypeError(f"set_state takes a SimulatorState from get_state, got {type(state).__name__}")
+        if state.owner != self._identity:
+            raise ValueError("this state was made by another simulator; a simulator restores only its own states")
         if state.step > self._history.steps - 1:
             raise ValueError("this state lies past the history kept; restore states of this run only")
         self._stepper.set_state(copy.deepcopy(state.solver_state))

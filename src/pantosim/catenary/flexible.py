@@ -341,9 +341,14 @@ def _form_finding(layout: Layout, contact, messenger, contact_el, messenger_el, 
     tension = reaction[np.searchsorted(layout.held, layout.droppers)] if len(layout.droppers) else np.zeros(0)
     if not (tension > 0).all():
         k = int(np.argmin(tension))
+        # the cause: the presag if a level wire would hang from these droppers, else their layout
+        level = _hang(np.zeros(n_full), contact_el, blocks, weight, contact[layout.held], 0.0 * layout.held_height,
+                      {contact[n]: f for n, f in loads.items()})
+        level_ok = (level[np.searchsorted(layout.held, layout.droppers)] > 0).all()
+        cause, hint = ("presag", "lower the presag") if level_ok and layout.held_height.any() else (
+            "droppers.positions", "move the droppers away from the supports and from each other")
         raise CaseError(f"the dropper at {nodes[layout.droppers[k]]:g} m would have to push the contact wire down "
-                        f"({tension[k]:.4g} N) to give it its design heights: lower the presag or move the "
-                        "droppers", key=f"{key}.presag")
+                        f"({tension[k]:.4g} N) to give it its design heights: {hint}", key=f"{key}.{cause}")
     if len(messenger_el):
         mw = np.flatnonzero(layout.messenger)
         hm = h[mw]
