@@ -192,3 +192,120 @@ def test_a_utf8_byte_order_mark_is_accepted(tmp_path):
     path = tmp_path / "case.toml"
     path.write_bytes(b"\xef\xbb\xbf" + VALID.encode())
     assert load_case(path).run.speed_kmh == 100.0
+
+
+# --------------------------------------------------------------------------- issue 18: absurd numbers, budgets
+
+EN50318 = """
+[catenary]
+preset = "EN50318-2002"
+n_spans = 4
+[[pantographs]]
+preset = "EN50318-2002"
+[contact]
+stiffness = 50000.0
+[run]
+speed_kmh = 250.0
+dt = 2e-4
+skip_spans = 1
+solver = "direct"
+"""
+
+
+@pytest.mark.parametrize(("text", "key", "reason"), [
+    # base motion above what dt resolves (refused under 2 steps per period)
+    (replace("uplift = { static = 90.0 }", "uplift = { static = 90.0 }\n"
+             "base_motion = { amplitude = 1e-3, frequency_hz = 10000.0 }"),
+     "pantographs.trailing.base_motion.frequency_hz", "steps per period"),
+    # irregularities deeper than any wire
+    (replace("n_spans = 4", "n_spans = 4\nwear = { amplitude = 1e-3, wavelength = 0.6, random_std = 0.5 }"),
+     "catenary.wear.random_std", "deeper than any contact wire"),
+    (replace("n_spans = 4", "n_spans = 4\nwear = { amplitude = 0.3, wavelength = 0.6 }"),
+     "catenary.wear.amplitude", "deeper than any contact wire"),
+    (replace("n_spans = 4", "n_spans = 4\njoints = [{ every = 4.0, misalignment_std = 0.1 }]"),
+     "catenary.joints[0].misalignment_std", "deeper than any contact wire"),
+    # a wear whose passing frequency the steps cannot follow
+    (replace("n_spans = 4", "n_spans = 4\nwear = { amplitude = 1e-3, wavelength = 1e-3 }"),
+     "catenary.wear.wavelength", "steps per period"),
+    # a joint shorter than an element would vanish from the mesh
+    (replace("n_spans = 4", "n_spans = 4\njoints = [{ every = 4.0, length = 0.1 }]"),
+     "catenary.joints[0].length", "shorter than one element"),
+    # a catenary of wires run above its wave speed
+    (EN50318.replace('preset = "EN50318-2002"\nn_spans = 4',
+                     'preset = "EN50318-2002"\nn_spans = 4\ncontact_wire = { tension = 100.0, bending_stiffness = '
+                     '195.0, mass_per_length = 1.35 }'),
+     "catenary.contact_wire.tension", "wave speed"),
+    # unbudgeted allocations go through the estimate, with their key
+    (replace("n_spans = 4", "n_spans = 4\nwear = { amplitude = 1e-3, wavelength = 1e-9, random_std = 1e-3 }"),
+     "catenary.wear.wavelength", "above the limit"),
+    (replace("n_spans = 4", "n_spans = 4\njoints = [{ every = 1e-6, length = 0.5 }]"), "catenary.joints[0].every",
+     "would overlap"),
+    # malformed input
+    (replace("speed_kmh = 100.0", "speed_profile = []"), "run.speed_profile", "at least 1 item"),
+    # a dt that cannot carry the statistics' filter names the step
+    (replace("dt = 5e-4", "dt = 1.0"), "run.dt", "Nyquist"),
+], ids=["base motion", "random wear", "wear amplitude", "misalignment", "wear wavelength", "short joint",
+        "wave speed", "wear knots", "joints", "empty profile", "dt vs filter"])
+def test_absurd_numbers_are_refused_with_the_key_of_their_cause(tmp_case, text, key, reason):
+    path = tmp_case(text)
+    assert_refused(run(path), path, key, reason)
+
+
+@pytest.mark.parametrize("name", ["a.b", "a,b", "a/b", "", "1st", "x" * 65, "a b"])
+def test_pantograph_names_that_would_corrupt_outputs_are_refused_at_load(tmp_case, name):
+    path = tmp_case(replace('offset = -9.0', f'offset = -9.0\nname = "{name}"'))
+    assert_refused(run(path), path, "pantographs[1].name", "a letter followed by")
+
+
+def test_a_flexible_run_beyond_70_percent_of_the_wave_speed_is_warned_about(tmp_case):
+    path = tmp_case(EN50318.replace("speed_kmh = 250.0", "speed_kmh = 320.0").replace(
+        "skip_spans = 1", "skip_spans = 1\nend = 90.0"))
+    result = run(path)
+    assert result.exit_code == 0, result.output
+    assert "catenary.contact_wire.tension: the train reaches 320 km/h, 73 %" in result.output
+
+
+def test_a_linear_catenary_lifted_far_beyond_its_range_stops_saying_when_and_where(tmp_case):
+    path = tmp_case(EN50318.replace('[[pantographs]]\npreset = "EN50318-2002"',
+                                    '[[pantographs]]\npreset = "EN50318-2002"\nuplift = { static = 2000.0 }'))
+    result = run(path)
+    assert result.exit_code == 3, result.output
+    assert "diverged at t =" in result.output and "the contact line rose by" in result.output
+    assert "beyond 0.6 m" in result.output
+
+
+@pytest.mark.parametrize(("override", "key"), [("run.speed_kmh=100", "--set"), ("run.dt=1.0", "run.dt")])
+def test_validate_refuses_what_would_mislabel_its_rows_and_names_the_cause(override, key):
+    result = CliRunner().invoke(main, ["validate", "en50318", "--set", override])
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    assert f"{key}:" in result.output
+
+
+def test_modes_beyond_the_budget_are_refused_with_the_count(tmp_case):
+    path = tmp_case(replace("n_spans = 4", "n_spans = 1200"))
+    result = CliRunner().invoke(main, ["modes", str(path), "--count", "1000000000"])
+    assert result.exit_code == 2 and "--count:" in result.output and "Traceback" not in result.output, result.output
+
+
+@pytest.mark.parametrize(("flexible", "key"), [
+    ({"droppers": {"positions": [0.001, 10.5, 30.0], "stiffness": 1e5}}, "catenary.droppers.positions"),
+    ({"presag": 0.5}, "catenary.presag"),
+])
+def test_a_dropper_that_would_push_names_its_cause(flexible, key):
+    import copy
+
+    from pantosim import presets
+    from pantosim.simulation import simulate
+
+    data = {k: v for k, v in presets.get("catenaries", "EN50318-2002").items() if k not in ("name", "citation")}
+    data = {**copy.deepcopy(data), "n_spans": 3, **flexible}
+    with pytest.raises(CaseError) as err:
+        simulate(load_case_dict({"catenary": data, "pantographs": [{"preset": "EN50318-2002"}],
+                                 "run": {"speed_kmh": 200.0, "skip_spans": 1}}))
+    assert err.value.key == key, err.value
+
+
+def load_case_dict(data):
+    from pantosim import case_from_dict
+
+    return case_from_dict(data)

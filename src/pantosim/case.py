@@ -12,6 +12,7 @@ import hashlib
 import itertools
 import json
 import math
+import re
 import tomllib
 from functools import cached_property
 from pathlib import Path
@@ -116,7 +117,8 @@ class Joint(_Strict):
     length: PositiveFloat = 0.5  # m
     stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
     rotational_stiffness: PositiveFloat | None = None  # N·m/rad: a hinge (instead of stiffness_factor)
-    misalignment_std: NonNegativeFloat = 0.0  # m, seeded random height of each joint's bump (catenary.seed)
+    misalignment_std: Annotated[NonNegativeFloat, AfterValidator(
+        lambda s: _within_a_wire(3 * s, "3·misalignment_std") / 3)] = 0.0  # m, seeded random height of each bump
 
     @model_validator(mode="after")
     def _one_stiffness(self) -> Joint:
@@ -141,14 +143,25 @@ class EndRamp(_Strict):
     rise: NonNegativeFloat = 0.01  # m
 
 
+def _within_a_wire(depth: float, what: str) -> float:
+    if depth > MAX_IRREGULARITY:
+        raise ValueError(f"{what} {depth:g} m is deeper than any contact wire or conductor rail's wear allowance "
+                         f"(at most {MAX_IRREGULARITY:g} m)")
+    return depth
+
+
+MAX_IRREGULARITY = 0.02  # m: deeper than the whole section of any contact wire (AC-150: 14.8 mm high)
+
+
 class Wear(_Strict):
     """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface; with
     ``random_std`` > 0 plus a seeded random wear: depths |N(0, σ)| (wear only removes) at knots
-    every λ, joined by a monotone cubic (PCHIP, so never negative)."""
+    every λ, joined by a monotone cubic (PCHIP, so never negative). A and 3σ are at most
+    MAX_IRREGULARITY."""
 
-    amplitude: NonNegativeFloat  # m (A)
+    amplitude: Annotated[NonNegativeFloat, AfterValidator(lambda a: _within_a_wire(a, "the amplitude"))]  # m (A)
     wavelength: PositiveFloat  # m (λ)
-    random_std: NonNegativeFloat = 0.0  # m (σ), seeded by catenary.seed
+    random_std: Annotated[NonNegativeFloat, AfterValidator(lambda s: _within_a_wire(3 * s, "3·random_std") / 3)] = 0.0
 
 
 class _BarKeys(_Strict):
@@ -197,6 +210,7 @@ Section = _section_model()
 
 # keys that set only heights (of the supports, or of the contact surface): bars that differ in
 # these alone share their matrices, modes and statics
+RIGID_UPLIFT_LIMIT = 0.5  # m: a conductor rail lifted this far has left its clamps' travel many times over
 HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear", "end_ramps"}
 EXPANSION_ZONE_SPANS = 0.5  # an expansion joint's zone reaches this many spans to either side
 
@@ -297,14 +311,24 @@ class RigidCatenary(_BarKeys):
             total["sections"] = len(sizes)
             return total
         per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
-        masses = sum(1 if pm.every is None else capped(max(self.length - pm.offset, 0.0) / pm.every) + 1
-                     for pm in [*self.point_masses, *self.joints])
+        def count(series):
+            return sum(1 if item.every is None else capped(max(self.length - item.offset, 0.0) / item.every) + 1
+                       for item in series)
+
+        wear = self.wear
+        knots = capped(self.length / wear.wavelength) + 2 if wear is not None and wear.random_std > 0 else 0
         wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
         dofs = 2 * (per_span * self.n_spans + 1)
         modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
-        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes,
+        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": count(self.point_masses),
+                "joints": count(self.joints), "wear_knots": knots, "modes": modes,
                 "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes, "section_dofs": dofs,
                 "section_supports": self.n_spans + 1, "sections": 1}
+
+    @property
+    def uplift_limit(self) -> float:
+        """The contact line's rise from rest, m, beyond which its linear model means nothing."""
+        return RIGID_UPLIFT_LIMIT
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
@@ -360,6 +384,13 @@ class RigidCatenary(_BarKeys):
             if joint.offset > self.length:
                 found.append((f"joints[{i}].offset", f"offset {joint.offset} m lies beyond the line's end "
                                                      f"({self.length} m)"))
+            if joint.every is not None and joint.every < joint.length:
+                found.append((f"joints[{i}].every", f"joints every {joint.every} m would overlap: each one's stretch "
+                                                    f"is {joint.length} m long"))
+            if joint.length < self.element_length:
+                found.append((f"joints[{i}].length", f"length {joint.length} m is shorter than one element "
+                                                     f"(element_length {self.element_length} m): the joint's stretch "
+                                                     "would hold no element; give a longer joint or a finer mesh"))
         for i, pm in enumerate(self.point_masses):
             if pm.offset > self.length:
                 found.append((f"point_masses[{i}].offset", f"offset {pm.offset} m lies beyond the line's end "
@@ -444,6 +475,12 @@ class FlexibleCatenary(_Strict):
     def zones(self) -> list[Zone]:
         return []
 
+    @property
+    def uplift_limit(self) -> float:
+        """Half the system height: by then the droppers have long gone slack and the wires are far
+        from the small deflections of the linear model, m."""
+        return 0.5 * self.encumbrance
+
     def intervals(self) -> list[int]:
         """Elements in each stretch of a span between support, droppers and support."""
         breaks = [0.0, *self.droppers.positions, self.span]
@@ -465,9 +502,10 @@ class FlexibleCatenary(_Strict):
         droppers = len(self.droppers.positions) * self.n_spans
         modes = min(dofs, modes + self.n_spans + 1 + droppers + 8)
         masses = 2 * droppers + 2 * (self.n_spans + 1)
-        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "modes": modes,
-                "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes, "section_dofs": dofs,
-                "section_supports": self.n_spans + 1, "sections": 1, "dense_modes": True, "fixed_rows": droppers}
+        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "joints": 0, "wear_knots": 0,
+                "modes": modes, "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes,
+                "section_dofs": dofs, "section_supports": self.n_spans + 1, "sections": 1, "dense_modes": True,
+                "fixed_rows": droppers}
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
@@ -546,6 +584,10 @@ class PortalCatenary(_Strict):
     @property
     def length(self) -> float:
         return sum(length for _, length in self.pieces)
+
+    @property
+    def uplift_limit(self) -> float:
+        return self.flexible.uplift_limit
 
     @property
     def extent(self) -> tuple[float, float]:
@@ -653,10 +695,21 @@ class BaseMotion(_Strict):
         return self
 
 
+PANTOGRAPH_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,63}")  # it names CSV columns, NetCDF labels and --set keys
+
+
+def _pantograph_name(name: str) -> str:
+    if not PANTOGRAPH_NAME.fullmatch(name):
+        raise ValueError(f"name {name!r} is not allowed: a pantograph's name is a letter followed by up to 63 letters, "
+                         "digits, '_' or '-' (it names columns of timeseries.csv and keys of --set)")
+    return name
+
+
+
 class Pantograph(_Strict):
     """A lumped-mass chain (head first) or a moving constant force (``model = "force"``)."""
 
-    name: Text
+    name: Annotated[Text, AfterValidator(_pantograph_name)]
     offset: FiniteFloat = 0.0  # m, position in the train: leading 0, trailing −spacing
     model: Literal["lumped", "force"] = "lumped"
     masses: list[PositiveFloat] | None = None  # kg, head first
@@ -712,7 +765,7 @@ class Run(_Strict):
     """How to run: speed, time step, solver, window and probes."""
 
     speed_kmh: Speed | None = None  # constant speed, km/h
-    speed_profile: list[tuple[FiniteFloat, Speed]] | None = None  # [[x m, km/h], ...]
+    speed_profile: Annotated[list[tuple[FiniteFloat, Speed]], Field(min_length=1)] | None = None  # [[x m, km/h]]
     dt: PositiveFloat = 1e-4  # s
     solver: Literal["auto", "direct", "modal"] = "auto"  # auto: modal, unless one bar is too long for it
     integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
@@ -1000,7 +1053,8 @@ def _dotted(loc: tuple, data: Any = None) -> str:
         if isinstance(part, int):
             entry = node[part] if isinstance(node, list) and part < len(node) else None
             name = entry.get("name") if isinstance(entry, dict) else None
-            text += f".{name}" if isinstance(name, str) and name else f"[{part}]"
+            addressable = isinstance(name, str) and PANTOGRAPH_NAME.fullmatch(name)  # else by its index
+            text += f".{name}" if addressable else f"[{part}]"
         else:
             text += f".{part}" if text else str(part)
         try:
@@ -1181,9 +1235,10 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
         from .estimate import budget_problems
 
         problems += budget_problems(case)
-    if run.filter_hz >= 0.5 / run.dt:
-        problems.append(("run.filter_hz", f"filter_hz {run.filter_hz} must be below the Nyquist frequency "
-                                          f"{0.5 / run.dt} Hz"))
+    if run.filter_hz >= 0.5 / run.dt:  # the step is what resolves: the filter is the standard's (EN 50317)
+        problems.append(("run.dt", f"dt {run.dt:g} s puts the Nyquist frequency ({0.5 / run.dt:g} Hz) at or below "
+                                   f"the statistics' filter (run.filter_hz = {run.filter_hz:g} Hz); choose dt below "
+                                   f"{0.5 / run.filter_hz:g} s"))
     return problems
 
 

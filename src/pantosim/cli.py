@@ -162,10 +162,15 @@ def format_study_rows(rows: list[dict]) -> str:
 def modes(case_file, count, as_json, overrides):
     """Print the catenary's natural frequencies (Hz)."""
     from .catenary import build_catenary
+    from .estimate import modes_problems
     from .modes import catenary_modes
 
     case = load_case(case_file, list(overrides))
-    freqs, _ = catenary_modes(build_catenary(case.catenary), count=count)
+    catenary = build_catenary(case.catenary)
+    problems = modes_problems(catenary.n_dofs, count)
+    if problems:
+        raise CaseError.of(problems, file=str(case_file))
+    freqs, _ = catenary_modes(catenary, count=count)
     if as_json:
         click.echo(json.dumps({"frequencies_hz": [float(f) for f in freqs]}))
         return

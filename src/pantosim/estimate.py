@@ -116,6 +116,8 @@ def footprint(case, solver: str | None = None) -> Footprint:
     parts = {
         "catenary.element_length": FLOAT * (mesh + fixed),
         "catenary.point_masses": FLOAT * 16 * 3 * size["point_masses"],
+        "catenary.joints": FLOAT * 16 * 3 * size["joints"],
+        "catenary.wear.wavelength": FLOAT * 12 * size["wear_knots"],  # random wear's knots and its cubic
         "run.probes": FLOAT * probes * (per_fixed_point + (3 * steps if full else 0) + 2 * CHUNK_STEPS),
         "run.dt": FLOAT * histories,
         "output.variables": FLOAT * by_section,
@@ -162,3 +164,21 @@ def budget_problems(case, solver: str | None = None) -> list[tuple[str, str]]:
                                         f"{max_bytes / 1e9:.3g} GB; this key drives most of it (or raise "
                                         "PANTOSIM_MAX_MEMORY_GB)"))
     return problems
+
+
+def modes_problems(n_dofs: int, count: int) -> list[tuple[str, str]]:
+    """(key, reason) if computing ``count`` modes of a model of ``n_dofs`` DOFs would exceed the
+    memory limit: a dense eigensolution (small models, or nearly all modes) holds four n×n
+    arrays, Lanczos a basis of 2·count + 1 vectors and the shapes."""
+    count = min(count, n_dofs)
+    dense = n_dofs <= DENSE_LIMIT or count >= n_dofs - 1
+    if n_dofs > DENSE_CUTOFF_LIMIT and count > n_dofs // 2:
+        return [("--count", f"{count:,} modes of a model of {n_dofs:,} DOFs: more than half of them, from a model "
+                            f"over {DENSE_CUTOFF_LIMIT:,} DOFs, is beyond what an eigensolver does in reasonable "
+                            f"time and memory; ask for at most {n_dofs // 2:,}")]
+    needed = FLOAT * (4 * n_dofs * n_dofs if dense else n_dofs * (3 * count + 1) + 40 * n_dofs) + FIXED_BYTES
+    max_bytes = limits()[1]
+    if needed > max_bytes:
+        return [("--count", f"{count:,} modes of {n_dofs:,} DOFs would need about {needed / 1e9:.3g} GB, above "
+                            f"the limit of {max_bytes / 1e9:.3g} GB; ask for fewer (or raise PANTOSIM_MAX_MEMORY_GB)")]
+    return []

@@ -215,7 +215,7 @@ class Simulator:
     def _record(self, chunk, outputs) -> None:
         """Keep a chunk's steps in the history, stopping where the run has run away."""
         row_force, force = chunk_forces(self.system, outputs, chunk.speed)
-        check_chunk(chunk.time, chunk.train_x, row_force, outputs)
+        check_chunk(self.system, chunk, row_force, outputs)
         self._history.append(chunk.first, chunk.train_x, chunk.speed, force, outputs)
 
     # ------------------------------------------------------------------ state

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from importlib import resources
 
 from .case import case_from_dict
+from .errors import CaseError
 
 QUANTITIES = ("mean", "std", "stat_max", "stat_min", "max", "min", "support_uplift_max", "contact_loss_pct")
 LABELS = {"mean": ("mean contact force Fm", "N"), "std": ("standard deviation σ", "N"),
@@ -48,8 +49,18 @@ def reference_ranges() -> list[dict]:
     return _data("en50318.toml")["cases"]
 
 
+FIXED_KEYS = ("run.speed_kmh", "run.speed_profile")  # the standard's: each row is judged at its own speed
+
+
 def reference_case(speed_kmh: float, overrides: list[str] | None = None):
-    """The EN 50318 reference case at ``speed_kmh``."""
+    """The EN 50318 reference case at ``speed_kmh``. Overrides may change anything but the
+    speed, which each row of ranges fixes (a changed speed would be judged under another's label)."""
+    for item in overrides or []:
+        key = item.partition("=")[0].strip()
+        if key in FIXED_KEYS:
+            speeds = " and ".join(f"{ranges['speed_kmh']:g}" for ranges in reference_ranges())
+            raise CaseError(f"{key} cannot be overridden: the standard judges its reference model at {speeds} km/h, "
+                            "each row at its own speed", key="--set")
     return case_from_dict(_data("en50318_case.toml"), [f"run.speed_kmh={speed_kmh!r}", *(overrides or [])])
 
 
