@@ -330,6 +330,15 @@ class RigidCatenary(_BarKeys):
         """The contact line's rise from rest, m, beyond which its linear model means nothing."""
         return RIGID_UPLIFT_LIMIT
 
+    def element_lengths(self) -> dict[str, float]:
+        """Every element-length key of the line (dotted, below catenary) with its value, m: the
+        line's, and each section's own."""
+        found = {"element_length": self.element_length}
+        for k, section in enumerate(self.sections or []):
+            if section.element_length is not None:
+                found[f"sections.{k}.element_length"] = section.element_length
+        return found
+
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
         if self.sections is None:
@@ -481,6 +490,10 @@ class FlexibleCatenary(_Strict):
         from the small deflections of the linear model, m."""
         return 0.5 * self.encumbrance
 
+    def element_lengths(self) -> dict[str, float]:
+        """The element-length key (below catenary) with its value, m."""
+        return {"element_length": self.element_length}
+
     def intervals(self) -> list[int]:
         """Elements in each stretch of a span between support, droppers and support."""
         breaks = [0.0, *self.droppers.positions, self.span]
@@ -588,6 +601,12 @@ class PortalCatenary(_Strict):
     @property
     def uplift_limit(self) -> float:
         return self.flexible.uplift_limit
+
+    def element_lengths(self) -> dict[str, float]:
+        """Each stretch's element-length key (below catenary), the flexible side's first, m."""
+        return {"flexible.element_length": self.flexible.element_length,
+                "rigid.element_length": self.rigid.element_length,
+                "transition.element_length": self.transition.element_length}
 
     @property
     def extent(self) -> tuple[float, float]:

@@ -196,6 +196,31 @@ def validate(reference, as_json, solver, overrides):
         sys.exit(1)
 
 
+@main.command("check")
+@_case_argument
+@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True, max=1), default=0.01, show_default=True,
+              help="Largest relative change of a statistic that counts as converged.")
+@click.option("--json", "as_json", is_flag=True,
+              help='Print {"converged", "tolerance", "variations": [{"what", "from", "to", "pantographs"}]}.')
+@click.option("--solver", type=click.Choice(["auto", "direct", "modal"]), default=None, help="Override run.solver.")
+@_set_option
+def check(case_file, tolerance, as_json, solver, overrides):
+    """Say whether a run is converged: rerun the case with half the element length, half dt and
+    (modal) twice the mode cut-off, and judge each statistic's change (exit 1 if not converged)."""
+    from .convergence import check_convergence, format_check
+
+    case = load_case(case_file, list(overrides))
+    try:
+        report = check_convergence(case, tolerance=tolerance, solver=solver,
+                                   progress=lambda text: click.echo(f"running: {text}", err=True))
+    except CaseError as err:  # a refinement beyond the budget, say: the file's key and the reason
+        raise err.located(str(case_file)) from None
+    click.echo(json.dumps({key: report[key] for key in ("converged", "tolerance", "variations")}, indent=2)
+               if as_json else format_check(report))
+    if not report["converged"]:
+        sys.exit(1)
+
+
 @main.command("presets")
 @click.argument("name", required=False)
 def presets_command(name):
