@@ -33,7 +33,31 @@ NUMERIC_KEYS = [
     "pantographs.leading.base_motion.amplitude", "pantographs.leading.base_motion.frequency_hz",
     "contact.stiffness", "run.speed_kmh", "run.dt", "run.hht_alpha", "run.start", "run.end", "run.skip_spans",
     "run.probes", "run.filter_hz", "run.mode_cutoff_hz", "run.speed_profile", "output.decimate",
+    # the keys added since: joints, sections, end ramps, base-motion tables, zones, [output], names
+    "catenary.joints.0.every", "catenary.joints.0.length", "catenary.joints.0.mass", "catenary.joints.0.offset",
+    "catenary.joints.0.misalignment_std", "catenary.joints.0.stiffness_factor",
+    "catenary.joints.0.rotational_stiffness",
+    "catenary.sections.1.start", "catenary.sections.1.n_spans", "catenary.sections.0.element_length",
+    "catenary.sections.1.span", "catenary.sections.1.seed", "catenary.end_ramps.length", "catenary.end_ramps.rise",
+    "catenary.wear.random_std", "pantographs.leading.base_motion.table", "pantographs.leading.name", "run.zones",
+    "output.variables", "output.histories",
 ]
+# a catenary of wires, and a portal line: their own keys
+FLEXIBLE = {"catenary": {"preset": "EN50318-2002", "n_spans": 3}, "pantographs": [{"preset": "EN50318-2002"}],
+            "run": {"speed_kmh": 250.0, "dt": 2e-4, "skip_spans": 1}}
+PORTAL = {"catenary": {"type": "portal", "flexible": {"preset": "EN50318-2002", "n_spans": 2},
+                       "rigid": {"span": 8.0, "n_spans": 4, "bending_stiffness": 1.7e5, "mass_per_length": 8.1,
+                                 "suspension": {"mass": 7.0, "stiffness": 6.7e7}}},
+          "pantographs": [{"preset": "DSA250"}], "run": {"speed_kmh": 160.0, "dt": 2e-4, "skip_spans": 1}}
+WIRE_KEYS = ["catenary.span", "catenary.n_spans", "catenary.contact_wire.tension",
+             "catenary.contact_wire.mass_per_length", "catenary.messenger_wire.tension", "catenary.droppers.positions",
+             "catenary.droppers.stiffness", "catenary.droppers.clamp_mass_contact", "catenary.steady_arm.stiffness",
+             "catenary.steady_arm.mass", "catenary.messenger_support.stiffness", "catenary.encumbrance",
+             "catenary.presag", "catenary.stagger", "catenary.element_length", "catenary.rayleigh"]
+PORTAL_KEYS = ["catenary.transition.length", "catenary.transition.suspensions", "catenary.transition.element_length",
+               "catenary.rigid.span", "catenary.rigid.n_spans", "catenary.rigid.bending_stiffness",
+               "catenary.flexible.n_spans", "catenary.flexible.contact_wire.tension", "catenary.tunnel",
+               "catenary.transition.grading", "catenary.transition.anchor"]
 ODD_NUMBERS = [math.nan, math.inf, -math.inf, 0.0, -0.0, -1.0, 1e300, -1e300, 1e-300, 5e-324, 2**63, -(2**63),
                1e6, 1e-6]
 WRONG_TYPES = [True, False, "1", "", "nan", [], {}, [1.0, "a"], {"a": 1}, [[1.0, 2.0]], [math.nan]]
@@ -52,7 +76,14 @@ def _with(key: str, value):
     if key.startswith("catenary.wear."):
         data["catenary"]["wear"] = {"amplitude": 1e-3, "wavelength": 0.6}
     if key.startswith("pantographs.leading.base_motion."):
-        data["pantographs"][0]["base_motion"] = {"amplitude": 1e-3, "frequency_hz": 2.0}
+        data["pantographs"][0]["base_motion"] = ({"table": [[0.0, 0.0], [1.0, 1e-3]]} if key.endswith("table")
+                                                 else {"amplitude": 1e-3, "frequency_hz": 2.0})
+    if key.startswith("catenary.joints.0."):
+        data["catenary"]["joints"] = [{"every": 4.0, "length": 0.5}]
+    if key.startswith("catenary.sections."):
+        data["catenary"]["sections"] = [{"start": 0.0, "n_spans": 2}, {"start": 8.0, "n_spans": 2}]
+    if key.startswith("catenary.end_ramps."):
+        data["catenary"]["end_ramps"] = {"length": 2.0, "rise": 0.01}
     return data, {key: value}
 
 
@@ -68,6 +99,22 @@ def test_any_value_of_any_key_is_a_case_or_a_case_error(key, value):
         return
     # accepted: then everything the run will use is finite and the estimate is computable
     assert math.isfinite(case.run.dt) and case.run.dt > 0
+    assert footprint(case).bytes > 0
+
+
+@pytest.mark.slow  # thousands of examples: in the default suite, not the quick one
+@settings(max_examples=1500, **SETTINGS)
+@given(which=st.sampled_from(["flexible", "portal"]), data=st.data())
+def test_any_value_of_a_wire_or_portal_key_is_a_case_or_a_case_error(which, data):
+    import copy
+
+    base, keys = (FLEXIBLE, WIRE_KEYS) if which == "flexible" else (PORTAL, PORTAL_KEYS)
+    key, value = data.draw(st.sampled_from(keys)), data.draw(values | st.sampled_from(["start", "end", "linear"]))
+    try:
+        case = case_from_dict(copy.deepcopy(base), {key: value})
+    except CaseError as err:
+        assert err.problems and all(isinstance(reason, str) and reason for _, reason in err.problems)
+        return
     assert footprint(case).bytes > 0
 
 
@@ -150,3 +197,56 @@ def test_accepted_cases_run_to_finite_statistics_or_a_clear_error(key, value):
         for name in ("mean", "std", "max", "min"):
             assert panto[name] is not None and np.isfinite(panto[name]), (key, value, panto)
         assert abs(panto["mean"]) < 1e6 and 0 <= panto["contact_loss_pct"] <= 100
+
+
+# --------------------------------------------------------------------------- the Simulator API
+
+CALLS = st.one_of(
+    st.tuples(st.just("advance"), st.integers(-3, 400)),
+    st.tuples(st.just("until"), st.floats(-1.0, 2.0)),
+    st.tuples(st.just("get_state"), st.none()),
+    st.tuples(st.just("set_state"), st.sampled_from(["saved", "foreign", "junk"])),
+    st.tuples(st.just("set_speed"), values | st.floats(1.0, 80.0)),
+    st.tuples(st.just("set_base"), st.tuples(st.sampled_from(["leading", "trailing", "nobody", 3]),
+                                             values | st.floats(-0.05, 0.05), st.floats(-0.5, 0.5))),
+    st.tuples(st.just("result"), st.none()),
+)
+
+
+@pytest.mark.slow
+@settings(max_examples=60, **SETTINGS)
+@given(calls=st.lists(CALLS, min_size=1, max_size=12), solver=st.sampled_from(["modal", "direct"]))
+def test_any_sequence_of_simulator_calls_is_answered_or_refused_cleanly(calls, solver):
+    """Whatever a driving program calls, in whatever order: it is done, or refused with
+    TypeError, ValueError or KeyError before anything changes, or the run stops with
+    SimulationDiverged; the step stays within the run and the statistics stay finite."""
+    from pantosim import Simulator
+
+    case = case_from_dict(tomllib.loads(SHORT), {"run.dt": 1e-3})
+    sim, other = Simulator(case, solver=solver), Simulator(case, solver=solver)
+    saved = sim.get_state()
+    states = {"foreign": other.get_state(), "junk": object()}
+    for name, argument in calls:
+        before = sim.step
+        try:
+            if name == "advance":
+                sim.advance(steps=argument)
+            elif name == "until":
+                sim.advance(until=argument)
+            elif name == "get_state":
+                saved = sim.get_state()
+            elif name == "set_state":
+                sim.set_state(saved if argument == "saved" else states[argument])
+            elif name == "set_speed":
+                sim.set_speed(argument)
+            elif name == "set_base":
+                sim.set_base(*argument)
+            else:
+                summary = sim.result().summary
+                for panto in summary["pantographs"]:
+                    assert all(panto[k] is None or np.isfinite(panto[k]) for k in ("mean", "std", "max", "min"))
+        except (TypeError, ValueError, KeyError):
+            assert sim.step == before  # refused: nothing moved
+        except SimulationDiverged:
+            return
+        assert 0 <= sim.step <= sim.n_steps - 1

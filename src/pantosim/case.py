@@ -377,7 +377,7 @@ class RigidCatenary(_BarKeys):
         return found
 
     def _bar_problems(self) -> list[tuple[str, str]]:
-        found = []
+        found = _length_problems(self.length, "n_spans")
         if self.element_length > self.span:
             found.append(("element_length", f"element_length {self.element_length} m is longer than the span "
                                             f"{self.span} m"))
@@ -522,7 +522,7 @@ class FlexibleCatenary(_Strict):
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
-        found = []
+        found = _length_problems(self.length, "n_spans")
         positions = self.droppers.positions
         if any(b <= a for a, b in itertools.pairwise(positions)):
             found.append(("droppers.positions", "positions must increase strictly along the span"))
@@ -629,7 +629,9 @@ class PortalCatenary(_Strict):
     def size(self, cutoff_hz: float) -> dict[str, int]:
         """The flexible side's size, plus the bar's (transition and rail) DOFs and modes."""
         size = dict(self.flexible.size(cutoff_hz))
-        bar = RigidCatenary(type="rigid", span=self.rigid.span, n_spans=self.rigid.n_spans,
+        # unvalidated: the rail's keys are validated as RigidSide, and a sound but huge line must
+        # reach the budget (its length may be beyond what a RigidCatenary accepts)
+        bar = RigidCatenary.model_construct(type="rigid", span=self.rigid.span, n_spans=self.rigid.n_spans,
                             bending_stiffness=self.rigid.bending_stiffness, mass_per_length=self.rigid.mass_per_length,
                             element_length=self.rigid.element_length, suspension=self.rigid.suspension).size(cutoff_hz)
         transition = 2 * capped(math.ceil(self.transition.length / self.transition.element_length)) + 8
@@ -641,6 +643,8 @@ class PortalCatenary(_Strict):
 
     def problems(self) -> list[tuple[str, str]]:
         found = [(f"flexible.{key}", reason) for key, reason in self.flexible.problems()]
+        found += _length_problems(self.rigid.length, "rigid.n_spans")
+        found += _length_problems(self.length, "transition.length")
         rigid = self.rigid
         if rigid.element_length > rigid.span:
             found.append(("rigid.element_length", f"element_length {rigid.element_length} m is longer than the span "
@@ -659,6 +663,15 @@ class PortalCatenary(_Strict):
                                                      "takes over from"))
         found += _random_wear_problems(self.wear)
         return found
+
+
+MAX_LINE_LENGTH = 1e7  # m: ten thousand kilometres, beyond any line (and any study of one)
+
+
+def _length_problems(length: float, key: str) -> list[tuple[str, str]]:
+    if length > MAX_LINE_LENGTH:
+        return [(key, f"the line would be {length:.3g} m long, beyond {MAX_LINE_LENGTH:g} m: no line is")]
+    return []
 
 
 def _random_wear_problems(wear: Wear | None) -> list[tuple[str, str]]:
