@@ -309,3 +309,62 @@ def load_case_dict(data):
     from pantosim import case_from_dict
 
     return case_from_dict(data)
+
+
+# ------------------------------------------------------------------ issue 18: bounded reads, our files read back
+
+
+def test_devices_fifos_and_huge_files_are_refused(tmp_path):
+    import os
+
+    fifo = tmp_path / "case.fifo"
+    os.mkfifo(fifo)  # no writer: a blocking read would hang for ever
+    huge = tmp_path / "huge.toml"
+    with open(huge, "wb") as handle:
+        handle.truncate(17 * 2**20)  # sparse: its size above the limit, nothing written
+    for path, reason in (("/dev/zero", "not a regular file"), (fifo, "not a regular file"),
+                         (huge, "larger than 16 MiB")):
+        result = CliRunner().invoke(main, ["run", str(path), "--quiet", "--out", str(tmp_path / "out")])
+        assert result.exit_code == 2 and reason in result.output and "Traceback" not in result.output, result.output
+    study = tmp_path / "study.toml"
+    study.write_text('base = "/dev/zero"\n[sweep]\n"run.speed_kmh" = [60]\n')
+    result = CliRunner().invoke(main, ["study", str(study), "--out", str(tmp_path / "s"), "--quiet"])
+    assert result.exit_code == 2 and "base: " in result.output and "not a regular file" in result.output
+
+
+@pytest.mark.parametrize("summary", [
+    {"pantographs": 5, "run": {}},
+    {"pantographs": [{"name": "leading"}], "run": {"steps": "many"}},
+    "a string",
+    {"pantographs": [], "run": {}},
+], ids=["wrong types", "missing statistics", "not an object", "empty"])
+def test_a_malformed_or_planted_summary_is_a_clear_error(tmp_case, tmp_path, summary):
+    import json
+
+    from pantosim import open_result
+
+    out = tmp_path / "run"
+    assert CliRunner().invoke(main, ["run", str(tmp_case(VALID)), "--quiet", "--out", str(out)]).exit_code == 0
+    good = json.loads((out / "summary.json").read_text())
+    for planted in (summary, {**good, "files": {"/dev/zero": "0" * 64}}, {**good, "files": {"../x": "0" * 64}}):
+        (out / "summary.json").write_text(json.dumps(planted))
+        result = CliRunner().invoke(main, ["summary", str(out)])
+        assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+        with pytest.raises(CaseError):
+            open_result(out)
+
+
+def test_a_planted_summary_in_a_study_is_recomputed_on_resume(tmp_path):
+    import json
+
+    from test_faults import write_study
+
+    path = write_study(tmp_path, [40, 60])
+    out = tmp_path / "s"
+    assert CliRunner().invoke(main, ["study", str(path), "--out", str(out), "--quiet"]).exit_code == 0
+    victim = next((out / "cases").iterdir())
+    summary = json.loads((victim / "summary.json").read_text())
+    (victim / "summary.json").write_text(json.dumps({**summary, "pantographs": 5}))
+    result = CliRunner().invoke(main, ["study", str(path), "--out", str(out), "--quiet"])
+    assert result.exit_code == 0 and "(1 from an earlier run)" in result.output, result.output
+    assert isinstance(json.loads((victim / "summary.json").read_text())["pantographs"], list)

@@ -9,7 +9,7 @@ import scipy.linalg
 
 from pantosim.catenary import beam
 
-# EN 50318:2002 reference contact wire (shared/reference/parameters.md): T, EI, ρA
+# EN 50318:2002 reference contact wire (the EN50318-2002 catenary preset and its citation): T, EI, ρA
 TENSION, BENDING, MASS = 20e3, 195.0, 1.35
 LENGTH = 60.0  # m, one span of the reference model
 
