@@ -368,3 +368,15 @@ def test_a_planted_summary_in_a_study_is_recomputed_on_resume(tmp_path):
     result = CliRunner().invoke(main, ["study", str(path), "--out", str(out), "--quiet"])
     assert result.exit_code == 0 and "(1 from an earlier run)" in result.output, result.output
     assert isinstance(json.loads((victim / "summary.json").read_text())["pantographs"], list)
+
+
+@pytest.mark.parametrize("key", ["pantographs.².offset", "pantographs.٣.offset", "pantographs.-1.offset",
+                                 "pantographs..offset", "pantographs.a.b.offset", "pantographs.leading.strips.²"])
+def test_a_key_that_addresses_an_odd_list_entry_is_a_case_error(tmp_case, tmp_path, key):
+    path = tmp_case(VALID)
+    result = run(path, "--set", f"{key}=1")
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    study = tmp_path / "study.toml"
+    study.write_text(f'base = "{path.name}"\n[sweep]\n"{key}" = [1, 2]\n')
+    result = CliRunner().invoke(main, ["study", str(study), "--out", str(tmp_path / "s"), "--quiet"])
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output

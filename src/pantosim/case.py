@@ -1141,7 +1141,7 @@ def _set_dotted(data: dict, key: str, value: Any) -> None:
 
 
 def _list_index(items: list, part: str, key: str) -> int:
-    if part.isdigit() and int(part) < len(items):
+    if part.isascii() and part.isdigit() and int(part) < len(items):  # "²" and "٣" are digits to str, not to int
         return int(part)
     names = [item.get("name") for item in items if isinstance(item, dict)]
     if part in names:
