@@ -163,16 +163,19 @@ def test_self_residual_pass_equals_the_band_lookup(ends):
     assert (diagonal >= -1e-15 * diagonal.max()).all() and diagonal.max() > 0  # a flexibility (0 where held)
 
 
-def _soft_flexible(force: float, x: float, solver: str):
-    """Three 50 m spans of wires softer than EN 50318's, under one moving force at rest at x."""
+def _soft_flexible(force: float, x: float, solver: str, head: bool = False):
+    """Three 50 m spans of wires softer than EN 50318's, under one moving force at rest at x
+    (with ``head``, and a lumped head 1.5 m behind it)."""
     catenary = {"type": "flexible", "span": 50.0, "n_spans": 3,
                 "contact_wire": {"tension": 10000.0, "bending_stiffness": 150.0, "mass_per_length": 1.0},
                 "messenger_wire": {"tension": 8000.0, "bending_stiffness": 100.0, "mass_per_length": 1.0},
                 "droppers": {"positions": [5.0, 15.0, 25.0, 35.0, 45.0], "stiffness": 80000.0},
                 "steady_arm": {"stiffness": 250.0}, "messenger_support": {"stiffness": 40000.0}}
-    return make_case(catenary, [{"name": "p", "model": "force", "uplift": {"static": force}}],
-                     {"speed_kmh": 1.0, "start": x, "end": x + 0.001, "skip_spans": 0, "dt": 1e-3,
-                      "solver": solver})
+    pantographs = [{"name": "p", "model": "force", "uplift": {"static": force}}]
+    if head:
+        pantographs.append({"name": "head", "preset": "EN50318-2002", "offset": -1.5})
+    return make_case(catenary, pantographs, {"speed_kmh": 1.0, "start": x, "end": x + 0.001, "skip_spans": 0,
+                                             "dt": 1e-3, "solver": solver})
 
 
 def _static_start(case):
@@ -211,3 +214,14 @@ def test_modal_static_elasticity_under_a_moving_force_on_the_rigid_bar():
     rise = {s: (heights[s, 300.0] - heights[s, 1.0]) / 299.0 for s in ("direct", "modal")}
     assert rise["modal"] == pytest.approx(rise["direct"], rel=1e-3)
 
+
+
+def test_a_moving_forces_static_share_reaches_a_lumped_heads_contact():
+    # a lumped head 1.5 m behind a moving force: the wire's rise under the head, due to the force,
+    # includes the force's left-out modes (through the band) as the direct solver's includes all
+    rises = {}
+    for solver in ("direct", "modal"):
+        heights = [simulate(_soft_flexible(force, 60.0, solver, head=True)).dataset.wire_height.sel(
+            pantograph="head").values[0] for force in (1.0, 300.0)]
+        rises[solver] = (heights[1] - heights[0]) / 299.0
+    assert rises["modal"] == pytest.approx(rises["direct"], rel=1e-3)

@@ -106,12 +106,10 @@ class Structure(NamedTuple):
     shapes: np.ndarray  # (F, m) mode shapes at the rows
     h: np.ndarray  # (F, F) their sensitivities GᵀS⁻¹G, modes and residual flexibility, m/N
     cross: np.ndarray  # (F, n_dofs): S⁻¹ at every DOF under each row's unit load, modes and residual, m/N
-    residual: np.ndarray  # (F, n_dofs): G·N, the left-out modes' static deflection under each row's unit load, m/N
 
 
 def no_structure(m: int, n_dofs: int) -> Structure:
-    return Structure(shapes=np.zeros((0, m)), h=np.zeros((0, 0)), cross=np.zeros((0, n_dofs)),
-                     residual=np.zeros((0, n_dofs)))
+    return Structure(np.zeros((0, m)), np.zeros((0, 0)), np.zeros((0, n_dofs)))
 
 
 class State(NamedTuple):
@@ -252,7 +250,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_hi = loads
     probe_rows_t, probe_lo, probe_hi, probe_res, support_rows_t, support_lo, support_hi, support_res = fixed
-    structure_shapes, structure_h, structure_cross, structure_residual = structure
+    structure_shapes, structure_h, structure_cross = structure
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
@@ -312,8 +310,6 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
             d0[r] = (qfree[c] if c >= 0 else 0.0) - dot - surface[i, r]
             pantograph = inv_sp[c, c] if c >= 0 else 0.0
             h[r, r] = self_ + pantograph + rself[i, r] / weight
-            for f in range(n_f):  # the moving forces' quasi-static share through the left-out modes
-                d0[r] -= fvalues[i, f] * _residual_between(band, rdofs, rweights, r, fdofs, fweights, f, i)
             if r > 0:
                 p = collector[r - 1]
                 link = inv_sp[p, c] if c >= 0 and p >= 0 else 0.0
@@ -337,9 +333,6 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
             for j in range(m):
                 total += structure_shapes[f, j] * free[j]
             d0[r] = -total - surface[i, r]
-            for g in range(n_f):  # the moving forces' share through the left-out modes
-                for k in range(4):
-                    d0[r] -= fvalues[i, g] * fweights[i, g, k] * structure_residual[f, fdofs[i, g, k]]
             for g in range(n_fix):
                 h[r, n_mov + g] = structure_h[f, g]
             for p in range(n_mov):
@@ -431,6 +424,19 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     if probed > 0:
         _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, n)
     return -1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def forces_rise(band, rdofs, rweights, fdofs, fweights, fvalues, out):
+    """out[i, r] = Σ_f fvalues[i, f]·N_rᵀ G N_f: the left-out modes' static rise at row r under
+    the moving forces of step i (m), read from the band as ``run_steps`` reads the rows'
+    coupling. It is the part of a row's free gap that the kept modes do not carry."""
+    for i in range(out.shape[0]):
+        for r in range(out.shape[1]):
+            total = 0.0
+            for f in range(fdofs.shape[1]):
+                total += fvalues[i, f] * _residual_between(band, rdofs, rweights, r, fdofs, fweights, f, i)
+            out[i, r] = total
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")

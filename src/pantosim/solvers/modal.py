@@ -305,8 +305,7 @@ class Stepper:
         shapes = _mode_rows(group.phi, dofs, fixed.weights)
         cross = (shapes * inv_s) @ group.phi.T + residual / weight
         h = np.einsum("gk,fgk->fg", fixed.weights, cross[:, dofs])
-        return _kernel.Structure(shapes=shapes, h=0.5 * (h + h.T), cross=np.ascontiguousarray(cross),
-                                 residual=np.ascontiguousarray(residual))
+        return _kernel.Structure(shapes, 0.5 * (h + h.T), np.ascontiguousarray(cross))
 
     def _structure_residual(self, group: _Group, dofs: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """G·N (F, n_stack) of the structure's rows: each part's left-out modes under a unit load
@@ -434,9 +433,11 @@ class Stepper:
                                                                           chunk.row_weights[a:b],
                                                                           chunk.row_surface[a:b], stepped)
             force_dofs, force_weights = chunk.force_dofs[a:b], chunk.force_weights[a:b]
-            if n_f:  # moving forces, renumbered into the stack
+            if n_f:  # moving forces, renumbered into the stack; their residual rise raises the rows' surfaces
                 force_dofs, force_weights, _, _ = self._gathered(group, force_dofs, force_weights,
                                                                  chunk.force_surface[a:b], np.arange(n_f))
+                row_surface = row_surface + self._forces_rise(group, row_dofs, row_weights, force_dofs, force_weights,
+                                                              chunk.force_values[a:b], len(structure.shapes))
             rows = _kernel.Rows(s.rows.collector[stepped], s.rows.stiffness[stepped], row_dofs, row_weights,
                                 row_surface, self_residual, lo[a, stepped], hi[a, stepped])
             loads = _kernel.Loads(force_dofs, force_weights, chunk.force_values[a:b], chunk.force_surface[a:b],
@@ -463,6 +464,28 @@ class Stepper:
                                          "non-finite or runaway contact gap in the modal solver")
         self._keep_state(group, state)
         return out
+
+    def _forces_rise(self, group: _Group, row_dofs, row_weights, force_dofs, force_weights, values,
+                     n_fixed: int) -> np.ndarray:
+        """(n, R) m: the static rise of the modes left out, at each row of a call, under the moving
+        forces. The kept modes carry a moving force's dynamics; this quasi-static rest of it
+        enters each row's free gap as a raised contact surface, so that the static response under
+        a force pantograph is exact at any cut-off, as the rows' own residual coupling makes it
+        for lumped heads. The moving rows' part is read from the band (as the kernel reads their
+        coupling), the structure's rows' (the last ``n_fixed``) from their exact residual columns."""
+        n_rows = row_dofs.shape[1]
+        n_moving = n_rows - n_fixed
+        rise = np.zeros((len(values), n_rows))
+        if n_moving:
+            moving = np.empty((len(values), n_moving))
+            _kernel.forces_rise(group.band, np.ascontiguousarray(row_dofs[:, :n_moving]),
+                                np.ascontiguousarray(row_weights[:, :n_moving]), force_dofs, force_weights, values,
+                                moving)
+            rise[:, :n_moving] = moving
+        if n_fixed:
+            residual = group.operators["structure residual"]  # (F, n_stack): G·N of each fixed row
+            rise[:, n_moving:] = np.einsum("fngk,ngk,ng->nf", residual[:, force_dofs], force_weights, values)
+        return rise
 
     def _work(self, group: _Group, n_rows: int) -> _kernel.Work:
         """The group's kernel scratch for a call of ``n_rows`` rows (made once per row count)."""
