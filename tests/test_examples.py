@@ -13,7 +13,7 @@ ALL = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
 STUDIES = [p for p in ALL if "sweep" in tomllib.loads(p.read_text())]
 SPAN_STUDIES = [p for p in STUDIES if "catenary.span" in tomllib.loads(p.read_text())["sweep"]]
 EXAMPLES = [p for p in ALL if p not in STUDIES]
-SHORTEN = ["catenary.element_length=0.2", "run.dt=2e-4"]  # a rigid line's (wires have converged at 0.5 m)
+SHORTEN = ["catenary.element_length=0.2", "run.dt=2e-4"]  # a rigid line's (wires keep their 0.5 m: a smoke test)
 
 
 def shortened(case) -> list[str]:
