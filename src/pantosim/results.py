@@ -157,11 +157,11 @@ def check_chunk(system: System, chunk, row_force: np.ndarray, outputs: ChunkOutp
     contact = system.rows.collector >= 0  # rows on a pantograph (not the structure's own)
     lift = np.column_stack([(outputs.collector - outputs.gap - chunk.row_surface)[:, contact],
                             outputs.force_wire - chunk.force_surface])  # the wire's rise from rest, m
-    limit = system.case.catenary.uplift_limit
+    uplift_limit = system.case.catenary.uplift_limit
     checks = [(row_force, MAX_CONTACT_FORCE, "a contact force reached {:.3g} N", "N", ""),
               (np.abs(heights), MAX_DISPLACEMENT, "a pantograph head or the wire under a moving force reached "
                                                   "z = {:.3g} m", "m", ""),
-              (lift, limit, "the contact line rose by {:.3g} m under a pantograph", "m",
+              (lift, uplift_limit, "the contact line rose by {:.3g} m under a pantograph", "m",
                ": far outside the small deflections of its linear model; check the uplift and the tensions")]
     for values, limit, text, unit, why in checks:
         if values.size and values.max() > limit:
