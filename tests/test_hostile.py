@@ -217,6 +217,10 @@ solver = "direct"
     (replace("uplift = { static = 90.0 }", "uplift = { static = 90.0 }\n"
              "base_motion = { amplitude = 1e-3, frequency_hz = 10000.0 }"),
      "pantographs.trailing.base_motion.frequency_hz", "steps per period"),
+    # a car body thrown metres
+    (replace("uplift = { static = 90.0 }", "uplift = { static = 90.0 }\n"
+             "base_motion = { table = [[0.0, 0.0], [1.0, 100.0]] }"),
+     "pantographs.trailing.base_motion.table[1][1]", "less than or equal to 5"),
     # irregularities deeper than any wire
     (replace("n_spans = 4", "n_spans = 4\nwear = { amplitude = 1e-3, wavelength = 0.6, random_std = 0.5 }"),
      "catenary.wear.random_std", "deeper than any contact wire"),
@@ -244,7 +248,7 @@ solver = "direct"
     (replace("speed_kmh = 100.0", "speed_profile = []"), "run.speed_profile", "at least 1 item"),
     # a dt that cannot carry the statistics' filter names the step
     (replace("dt = 5e-4", "dt = 1.0"), "run.dt", "Nyquist"),
-], ids=["base motion", "random wear", "wear amplitude", "misalignment", "wear wavelength", "short joint",
+], ids=["base motion", "base table", "random wear", "wear amplitude", "misalignment", "wear wavelength", "short joint",
         "wave speed", "wear knots", "joints", "empty profile", "dt vs filter"])
 def test_absurd_numbers_are_refused_with_the_key_of_their_cause(tmp_case, text, key, reason):
     path = tmp_case(text)

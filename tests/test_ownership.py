@@ -52,6 +52,18 @@ def test_a_planted_lock_link_is_never_followed(tmp_path, ours):
     assert (out / ".lock").is_symlink()
 
 
+def test_a_lock_that_is_a_hard_link_to_another_file_is_refused(tmp_path):
+    path = write_study(tmp_path, [40])
+    victim = tmp_path / "victim.txt"
+    victim.write_text("an engineer's own file")
+    out = tmp_path / "s"
+    claim(out, "study")
+    os.link(victim, out / ".lock")
+    result = invoke("study", path, "--out", out, "--quiet")
+    assert result.exit_code == 2 and "hard link" in result.output, result.output
+    assert victim.read_text() == "an engineer's own file"
+
+
 def test_study_refuses_a_folder_that_is_not_a_study(tmp_path):
     path = write_study(tmp_path, [40])
     out = tmp_path / "mine"

@@ -701,17 +701,22 @@ class Uplift(_Strict):
         return self.static + self.aero * speed_kmh**2
 
 
+MAX_BASE_DISPLACEMENT = 5.0  # m: a car body's height beyond any pantograph's working range
+CarBodyHeight = Annotated[FiniteFloat, Field(ge=-MAX_BASE_DISPLACEMENT, le=MAX_BASE_DISPLACEMENT)]
+
+
 class BaseMotion(_Strict):
-    """Vertical motion of the car body under a pantograph (the lowest spring's far end), m.
+    """Vertical motion of the car body under a pantograph (the lowest spring's far end), m,
+    within ±MAX_BASE_DISPLACEMENT.
 
     Either a harmonic z = amplitude·sin(2π·frequency_hz·t + phase_deg) or a ``table`` of
     [time s, displacement m] rows, linear between rows and held at its end values.
     """
 
-    amplitude: FiniteFloat | None = None  # m
+    amplitude: CarBodyHeight | None = None  # m
     frequency_hz: PositiveFloat | None = None  # Hz
     phase_deg: FiniteFloat = 0.0  # degrees
-    table: list[tuple[NonNegativeFloat, FiniteFloat]] | None = None  # [[t s, z m], ...]
+    table: list[tuple[NonNegativeFloat, CarBodyHeight]] | None = None  # [[t s, z m], ...]
 
     @model_validator(mode="after")
     def _one_kind(self) -> BaseMotion:

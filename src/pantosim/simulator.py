@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
-from .case import MAX_SPEED_KMH, MIN_SPEED_KMH, Case
+from .case import MAX_BASE_DISPLACEMENT, MAX_SPEED_KMH, MIN_SPEED_KMH, Case
 from .errors import CaseError
 from .estimate import budget_problems, chosen_solver, limits
 from .integrators import from_case
@@ -52,7 +52,6 @@ class SimulatorState:
     n_steps: int
 
 
-MAX_BASE_DISPLACEMENT = 5.0  # m: a car body's height beyond any pantograph's working range
 MAX_BASE_VELOCITY = 50.0  # m/s vertical: far beyond any car body's motion
 
 

@@ -370,9 +370,11 @@ def _study_lock(out: Path):
     except OSError as err:
         raise CaseError(f"cannot open the study's lock {str(out / '.lock')!r} ({err.strerror}: a link or "
                         "something else than a file is in its place)", key="--out") from None
-    if not stat.S_ISREG(os.fstat(fd).st_mode):
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode) or info.st_nlink != 1:  # a hard link would share another file's content
         os.close(fd)
-        raise CaseError(f"the study's lock {str(out / '.lock')!r} is not a regular file", key="--out")
+        raise CaseError(f"the study's lock {str(out / '.lock')!r} is not a plain file of its own (a device, a FIFO "
+                        "or a hard link to another file)", key="--out")
     handle = os.fdopen(fd, "r+")
     try:
         try:
