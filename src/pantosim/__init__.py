@@ -12,13 +12,7 @@ Public API:
 - ``CaseError``, ``SimulationDiverged``: the errors callers should expect.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("pantosim")
-except PackageNotFoundError:  # running from a source tree without installation
-    __version__ = "0+unknown"
-
+from ._version import __version__
 from .case import Case, case_from_dict, load_case
 from .errors import CaseError, SimulationDiverged
 from .results import Result, open_result

@@ -21,9 +21,7 @@ from typing import Annotated, Any, Literal, Union, get_args
 from pydantic import (
     AfterValidator,
     BaseModel,
-    ConfigDict,
     Field,
-    Strict,
     ValidationError,
     create_model,
     model_validator,
@@ -31,60 +29,29 @@ from pydantic import (
 
 from . import presets
 from ._reading import NotRegular, TooLarge, read_regular
+from ._schema import (  # noqa: F401 - the strict types, re-exported for the case's users
+    HEIGHT_KEYS,
+    MAX_MAGNITUDE,
+    MAX_SPEED_KMH,
+    MIN_POSITIVE,
+    MIN_SPEED_KMH,
+    Count,
+    EndCondition,
+    FiniteFloat,
+    Flag,
+    NonNegativeFloat,
+    PositiveFloat,
+    Speed,
+    StrictModel,
+    Text,
+    capped,
+)
 from .errors import CaseError
-
-# Strict scalars: a boolean or a string is never taken for a number (``speed_kmh = true`` is an
-# error, not 1 km/h); an integer is a valid float. Lists still validate into tuples.
-# Magnitudes are bounded far beyond any railway quantity in SI units, so that products of them
-# stay finite; a positive quantity is at least 1e-12 (a smaller one would be a zero in disguise).
-MAX_MAGNITUDE = 1e15
-MIN_POSITIVE = 1e-12
-
-
-def _not_huge(value: float) -> float:
-    if abs(value) > MAX_MAGNITUDE:
-        raise ValueError(f"{value:g} is beyond {MAX_MAGNITUDE:g} in magnitude: no railway quantity is, in SI units")
-    return value
-
-
-def _moving(speed_kmh: float) -> float:
-    if speed_kmh < MIN_SPEED_KMH:
-        raise ValueError(f"{speed_kmh:g} km/h is below {MIN_SPEED_KMH:g} km/h: the train would be standing still")
-    return speed_kmh
-
-
-def _not_tiny(value: float) -> float:
-    if value < MIN_POSITIVE:
-        raise ValueError(f"{value:g} is below {MIN_POSITIVE:g}: too small to be other than zero, which is not allowed")
-    return value
-
-
-FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False), AfterValidator(_not_huge)]
-PositiveFloat = Annotated[FiniteFloat, Field(gt=0), AfterValidator(_not_tiny)]
-NonNegativeFloat = Annotated[FiniteFloat, Field(ge=0)]
-Count = Annotated[int, Strict(), Field(ge=0)]
-Flag = Annotated[bool, Strict()]
-Text = Annotated[str, Strict()]
-MAX_SPEED_KMH = 1000.0  # beyond any railway (the wheel-on-rail record is 574.8 km/h)
-MIN_SPEED_KMH = 0.01  # a slower train is standing still
-Speed = Annotated[FiniteFloat, Field(gt=0, le=MAX_SPEED_KMH), AfterValidator(_moving)]  # km/h
-EndCondition = Literal["free", "pinned", "clamped"]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def capped(count: float) -> int:
-    """A count computed in floating point, as an int: absurd or overflowed counts become 10¹⁸,
-    which every limit refuses."""
-    return int(count) if count < 1e18 else 10**18  # also for inf; NaN cannot arise from valid keys
-
 
 # --------------------------------------------------------------------------- catenary
 
 
-class Suspension(_Strict):
+class Suspension(StrictModel):
     """Equivalent suspension at every support: mass on the bar, spring and dashpot to ground."""
 
     mass: NonNegativeFloat = 0.0  # kg
@@ -92,7 +59,7 @@ class Suspension(_Strict):
     damping: NonNegativeFloat = 0.0  # N·s/m
 
 
-class PointMasses(_Strict):
+class PointMasses(StrictModel):
     """Lumped masses on the bar at x = offset + j·every (j = 0, 1, ...) inside the line."""
 
     mass: PositiveFloat  # kg
@@ -100,7 +67,7 @@ class PointMasses(_Strict):
     offset: NonNegativeFloat = 0.0  # m
 
 
-class Joint(_Strict):
+class Joint(StrictModel):
     """Expansion or busbar joints in the bar, at x = offset + j·every (j = 0, 1, ...) inside the
     bar, or once at ``offset``: a lumped mass, and a stretch of ``length`` centred on the joint
     whose bending stiffness is ``stiffness_factor`` times the bar's (resolved to whole elements:
@@ -134,7 +101,7 @@ class Joint(_Strict):
         return [self.offset + j * self.every for j in range(min(count, 10**7))]
 
 
-class EndRamp(_Strict):
+class EndRamp(StrictModel):
     """The end approach of a bar: its last ``length`` metres bend up, away from the pantograph,
     by ``rise`` at the tip. No published figures exist; the defaults are this project's
     assumption (see README)."""
@@ -153,7 +120,7 @@ def _within_a_wire(depth: float, what: str) -> float:
 MAX_IRREGULARITY = 0.02  # m: deeper than the whole section of any contact wire (AC-150: 14.8 mm high)
 
 
-class Wear(_Strict):
+class Wear(StrictModel):
     """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface; with
     ``random_std`` > 0 plus a seeded random wear: depths |N(0, σ)| (wear only removes) at knots
     every λ, joined by a monotone cubic (PCHIP, so never negative). A and 3σ are at most
@@ -164,7 +131,7 @@ class Wear(_Strict):
     random_std: Annotated[NonNegativeFloat, AfterValidator(lambda s: _within_a_wire(3 * s, "3·random_std") / 3)] = 0.0
 
 
-class _BarKeys(_Strict):
+class _BarKeys(StrictModel):
     """Keys that describe one bar (one anchor section): the line's defaults, or a section's own."""
 
     span: PositiveFloat  # m, distance between suspensions
@@ -186,7 +153,7 @@ class _BarKeys(_Strict):
 BAR_KEYS = tuple(_BarKeys.model_fields)
 
 
-def _section_model() -> type[_Strict]:
+def _section_model() -> type[StrictModel]:
     """``Section``: a ``start``, an optional ``seed``, and every bar key of ``_BarKeys``,
     optional (an omitted one takes the ``[catenary]`` value), with the same constraints."""
     def optional(field):
@@ -195,7 +162,7 @@ def _section_model() -> type[_Strict]:
 
     bar_keys = {name: optional(field) for name, field in _BarKeys.model_fields.items()}
     return create_model(
-        "Section", __base__=_Strict, __doc__=(
+        "Section", __base__=StrictModel, __doc__=(
             "One anchor section of a line: its own bar from x = ``start`` (its first support, m) "
             "over ``n_spans`` spans. Every other key is optional; an omitted one takes the "
             "``[catenary]`` value. Positions inside the section (point masses, joints) are "
@@ -208,10 +175,7 @@ def _section_model() -> type[_Strict]:
 Section = _section_model()
 
 
-# keys that set only heights (of the supports, or of the contact surface): bars that differ in
-# these alone share their matrices, modes and statics
 RIGID_UPLIFT_LIMIT = 0.5  # m: a conductor rail lifted this far has left its clamps' travel many times over
-HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear", "end_ramps"}
 EXPANSION_ZONE_SPANS = 0.5  # an expansion joint's zone reaches this many spans to either side
 
 
@@ -407,7 +371,7 @@ class RigidCatenary(_BarKeys):
         return found
 
 
-class Wire(_Strict):
+class Wire(StrictModel):
     """A tensioned wire of a flexible catenary: an Euler–Bernoulli beam under axial tension."""
 
     tension: PositiveFloat  # N
@@ -420,7 +384,7 @@ class Wire(_Strict):
         return math.sqrt(self.tension / self.mass_per_length)
 
 
-class Droppers(_Strict):
+class Droppers(StrictModel):
     """The droppers of every span: at ``positions`` (m from the span's first support), each a
     spring of ``stiffness`` that acts in tension only, with a clamp mass on each wire."""
 
@@ -430,14 +394,14 @@ class Droppers(_Strict):
     clamp_mass_messenger: NonNegativeFloat = 0.0  # kg, on the messenger wire
 
 
-class SteadyArm(_Strict):
+class SteadyArm(StrictModel):
     """The steady arm at every support: a mass on the contact wire and a spring to ground."""
 
     stiffness: PositiveFloat  # N/m, vertical
     mass: NonNegativeFloat = 0.0  # kg, lumped on the contact wire
 
 
-class MessengerSupport(_Strict):
+class MessengerSupport(StrictModel):
     """The messenger wire's support at every pole: a spring (and dashpot) to ground."""
 
     stiffness: PositiveFloat  # N/m, vertical
@@ -445,7 +409,7 @@ class MessengerSupport(_Strict):
     damping: NonNegativeFloat = 0.0  # N·s/m
 
 
-class FlexibleCatenary(_Strict):
+class FlexibleCatenary(StrictModel):
     """Flexible catenary: a contact wire hung from a messenger wire by droppers, both wires
     tensioned beams pinned at the first and last support. Heights are from the contact wire's
     design height at the supports (z = 0); the messenger sits ``encumbrance`` above it there, and
@@ -540,7 +504,7 @@ class FlexibleCatenary(_Strict):
         return found
 
 
-class RigidSide(_Strict):
+class RigidSide(StrictModel):
     """The conductor rail of a portal line: a rigid bar on equivalent suspensions, one every
     ``span``."""
 
@@ -557,7 +521,7 @@ class RigidSide(_Strict):
         return self.span * self.n_spans
 
 
-class Transition(_Strict):
+class Transition(StrictModel):
     """The transition bar at a tunnel portal: it takes up the contact wire, whose tension is
     anchored at the portal, and grows in bending stiffness and mass per length from the wire's
     values to the conductor rail's, on suspensions like the rail's. No published figures were
@@ -573,7 +537,7 @@ class Transition(_Strict):
     anchor: Literal["rail_end", "wire_end"] = "rail_end"
 
 
-class PortalCatenary(_Strict):
+class PortalCatenary(StrictModel):
     """A line through a tunnel portal: a flexible catenary, a transition bar, and the rigid
     conductor rail inside the tunnel (``tunnel`` names the end of the line that lies inside it:
     "start", a train leaving the tunnel; "end", a train entering it). The contact wire's tension
@@ -690,7 +654,7 @@ def _derived_seed(seed: int, index: int) -> int:
 # --------------------------------------------------------------------------- pantographs
 
 
-class Uplift(_Strict):
+class Uplift(StrictModel):
     """Uplift law F0(v) = static + aero·v², v in km/h, N. Both terms push up (never negative)."""
 
     static: PositiveFloat  # N
@@ -705,7 +669,7 @@ MAX_BASE_DISPLACEMENT = 5.0  # m: a car body's height beyond any pantograph's wo
 CarBodyHeight = Annotated[FiniteFloat, Field(ge=-MAX_BASE_DISPLACEMENT, le=MAX_BASE_DISPLACEMENT)]
 
 
-class BaseMotion(_Strict):
+class BaseMotion(StrictModel):
     """Vertical motion of the car body under a pantograph (the lowest spring's far end), m,
     within ±MAX_BASE_DISPLACEMENT.
 
@@ -743,7 +707,7 @@ def _pantograph_name(name: str) -> str:
 
 
 
-class Pantograph(_Strict):
+class Pantograph(StrictModel):
     """A lumped-mass chain (head first) or a moving constant force (``model = "force"``)."""
 
     name: Annotated[Text, AfterValidator(_pantograph_name)]
@@ -783,13 +747,13 @@ class Pantograph(_Strict):
         return self
 
 
-class Contact(_Strict):
+class Contact(StrictModel):
     """Penalty contact, F = k_c·max(0, δ): k_c for the whole head, shared equally by its strips."""
 
     stiffness: PositiveFloat = 82300.0  # N/m, the literature's value (see parameters.md)
 
 
-class Zone(_Strict):
+class Zone(StrictModel):
     """A stretch of line with statistics of its own: x from ``start`` to ``end`` (m), where
     each pantograph's contact point is."""
 
@@ -798,7 +762,7 @@ class Zone(_Strict):
     end: FiniteFloat  # m
 
 
-class Run(_Strict):
+class Run(StrictModel):
     """How to run: speed, time step, solver, window and probes."""
 
     speed_kmh: Speed | None = None  # constant speed, km/h
@@ -851,7 +815,7 @@ OUTPUT_VARIABLES = ("contact_force", "contact_force_filtered", "head_displacemen
                     "speed", "probe_displacement", "support_uplift_max", "row_force", "contact_force_by_section")
 
 
-class Output(_Strict):
+class Output(StrictModel):
     """What a run keeps. Statistics are always taken on the full signal; then ``histories``
     ("full", or "none": statistics only), every ``decimate``-th sample of them, and the
     ``variables`` named (default: all) are kept."""
@@ -868,7 +832,7 @@ CatenarySection = Annotated[Union[RigidCatenary, FlexibleCatenary, PortalCatenar
                             Field(discriminator="type")]
 
 
-class Case(_Strict):
+class Case(StrictModel):
     """A complete, validated case."""
 
     title: Text = ""

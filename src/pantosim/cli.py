@@ -9,7 +9,8 @@ from pathlib import Path
 
 import click
 
-from . import __version__, presets
+from . import presets
+from ._version import __version__
 from .case import load_case
 from .errors import CaseError, SimulationDiverged
 

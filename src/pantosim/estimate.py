@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from .modes import BAND_ENTRIES, DENSE_CUTOFF_LIMIT, DENSE_LIMIT
 from .train import case_trajectory, steps_until
 
+CHUNK_STEPS = 16384  # steps per geometry chunk and kernel call (a few MB of geometry)
 DEFAULT_MAX_STEPS = 5e7
 FLOAT = 8  # bytes
 FIXED_BYTES = 16 * 2**20  # Python objects, caches and buffers of any run, however small
@@ -69,8 +70,6 @@ def chosen_solver(case, solver: str | None = None) -> str:
 
 def footprint(case, solver: str | None = None) -> Footprint:
     """Steps and peak memory of running ``case`` with ``solver`` (default: the case's)."""
-    from .simulator import CHUNK_STEPS
-
     solver = chosen_solver(case, solver)
     size = case.catenary.size(case.run.mode_cutoff_hz)
     steps = steps_until(case_trajectory(case), case.travel[1], case.run.dt)

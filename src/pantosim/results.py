@@ -10,10 +10,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import __version__
 from ._atomic import folder_atomically
 from ._ownership import MARKER, is_ours, refuse_link, write_marker
 from ._reading import is_regular
+from ._version import __version__
 from .contact import element_force
 from .errors import CaseError, SimulationDiverged
 from .saved import check_summary, read_summary

@@ -27,7 +27,7 @@ from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
 from .case import MAX_BASE_DISPLACEMENT, MAX_SPEED_KMH, MIN_SPEED_KMH, Case
 from .errors import CaseError
-from .estimate import budget_problems, chosen_solver, limits
+from .estimate import CHUNK_STEPS, budget_problems, chosen_solver, limits
 from .integrators import from_case
 from .results import check_chunk, chunk_forces, make_result
 from .sanity import sanity
@@ -35,8 +35,6 @@ from .solvers import get_solver
 from .solvers.history import History
 from .system import build_system, working_heights
 from .train import BaseMotion, Still, Trajectory, steps_until
-
-CHUNK_STEPS = 16384  # steps per geometry chunk and kernel call (a few MB of geometry)
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,7 +20,7 @@ from scipy.constants import g as STANDARD_GRAVITY
 from scipy.interpolate import PchipInterpolator
 from scipy.sparse.linalg import splu
 
-from ..case import HEIGHT_KEYS
+from .._schema import HEIGHT_KEYS
 from ..irregularity import end_ramp, wear_profile
 from . import beam
 from ._mesh import as_tracks, hermite_locate, hermite_points
