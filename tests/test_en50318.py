@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from pantosim.cli import main
-from pantosim.simulation import simulate
+from pantosim.simulator import simulate
 from pantosim.validation import QUANTITIES, Check, format_checks, reference_case, reference_ranges
 
 pytestmark = pytest.mark.slow

@@ -239,7 +239,7 @@ def test_the_command_line_takes_a_flexible_case(tmp_path):
 
 
 def test_auto_takes_the_modal_solver_for_a_catenary_of_wires_it_can_solve_densely():
-    from pantosim.estimate import chosen_solver
+    from pantosim.plan import chosen_solver
 
     assert chosen_solver(case(flexible(), {"solver": "auto"})) == "modal"  # 4 800 DOFs, some 3 000 modes at 150 Hz
     assert chosen_solver(case(flexible(element_length=0.25), {"solver": "auto"})) == "direct"  # 9 600 DOFs

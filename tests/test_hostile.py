@@ -8,8 +8,7 @@ from test_cli import VALID, replace
 from pantosim import load_case
 from pantosim.cli import main
 from pantosim.errors import CaseError
-from pantosim.estimate import footprint
-from pantosim.sanity import sanity
+from pantosim.plan import footprint, sanity
 
 
 def run(path, *args):
@@ -299,7 +298,7 @@ def test_a_dropper_that_would_push_names_its_cause(flexible, key):
     import copy
 
     from pantosim import presets
-    from pantosim.simulation import simulate
+    from pantosim.simulator import simulate
 
     data = {k: v for k, v in presets.get("catenaries", "EN50318-2002").items() if k not in ("name", "citation")}
     data = {**copy.deepcopy(data), "n_spans": 3, **flexible}

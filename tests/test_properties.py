@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from test_cli import VALID
 
 from pantosim import CaseError, SimulationDiverged, case_from_dict, load_case, simulate
-from pantosim.estimate import footprint
+from pantosim.plan import footprint
 from pantosim.study import study_from_dict
 
 BASE = tomllib.loads(VALID)

@@ -234,7 +234,7 @@ def test_the_simulator_steps_only_sections_near_the_train():
 
 
 def test_auto_picks_modal_per_section_and_direct_for_one_long_bar():
-    from pantosim.estimate import AUTO_MAX_MODES, chosen_solver
+    from pantosim.plan import AUTO_MAX_MODES, chosen_solver
 
     run = {"speed_kmh": 160.0, "end": 100.0}
     long_bar = make_case(bar(n_spans=500), PANTOGRAPH, run)  # 4 km in one piece

@@ -16,8 +16,7 @@ from ._version import __version__
 from .case import Case, case_from_dict, load_case
 from .errors import CaseError, SimulationDiverged
 from .results import Result, open_result
-from .simulation import simulate
-from .simulator import Simulator, SimulatorState
+from .simulator import Simulator, SimulatorState, simulate
 from .study_store import open_study_histories
 
 __all__ = [

@@ -1233,7 +1233,7 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
             problems.append((f"run.probes[{i}]", f"probe at {x} m is given twice"))
         seen.add(x)
     if not problems:
-        from .estimate import budget_problems
+        from .plan import budget_problems
 
         problems += budget_problems(case)
     if run.filter_hz >= 0.5 / run.dt:  # the step is what resolves: the filter is the standard's (EN 50317)

@@ -71,7 +71,7 @@ def run(case_file, out_dir, overrides, solver, quiet):
 
     The output folder is replaced as a whole: it holds the previous run or this one."""
     from .results import check_replaceable
-    from .simulation import simulate
+    from .simulator import simulate
 
     case = load_case(case_file, list(overrides))
     out_dir = out_dir or Path("results") / case_file.stem
@@ -163,8 +163,8 @@ def format_study_rows(rows: list[dict]) -> str:
 def modes(case_file, count, as_json, overrides):
     """Print the catenary's natural frequencies (Hz)."""
     from .catenary import build_catenary
-    from .estimate import modes_problems
     from .modes import catenary_modes
+    from .plan import modes_problems
 
     case = load_case(case_file, list(overrides))
     catenary = build_catenary(case.catenary)

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .case import Case, case_from_dict
-from .estimate import chosen_solver
+from .plan import chosen_solver
 
 COMPARED = ("mean", "std", "max", "min")  # N, over the analysis window, filtered (summary.json)
 CUTOFF_FACTOR = 2.0  # the modal solver's refined cut-off, times the case's
@@ -47,7 +47,7 @@ def check_convergence(case: Case, *, tolerance: float = 0.01, solver: str | None
     """Run ``case`` and its refinements; returns {"converged", "tolerance", "solver", "base":
     [statistics per pantograph], "variations": [{"what", "from", "to", "converged",
     "pantographs": [{"name", "mean", "std", "max", "min"}]}]}, the changes as fractions."""
-    from .simulation import simulate
+    from .simulator import simulate
 
     solver = chosen_solver(case, solver)
     quiet = {"output.histories": "none"}  # statistics only: histories are not compared

@@ -16,6 +16,7 @@ from ._reading import is_regular
 from ._version import __version__
 from .contact import element_force
 from .errors import CaseError, SimulationDiverged
+from .plan import MAX_DISPLACEMENT
 from .saved import check_summary, read_summary
 from .solvers.history import ChunkOutputs, History
 from .statistics import force_statistics, lowpass
@@ -24,9 +25,6 @@ from .system import System
 if TYPE_CHECKING:
     import xarray as xr
 
-# a run that gets beyond these has run away, whatever its cause
-MAX_CONTACT_FORCE = 1e5  # N: ten tonnes
-MAX_DISPLACEMENT = 5.0  # m: beyond any pantograph's working range
 
 UNITS = {
     "time": "s",
@@ -145,29 +143,6 @@ def chunk_forces(system: System, outputs: ChunkOutputs, speed: np.ndarray) -> tu
         else:
             force[:, index] = panto.uplift.force(3.6 * speed)
     return row_force, force
-
-
-def check_chunk(system: System, chunk, row_force: np.ndarray, outputs: ChunkOutputs) -> None:
-    """Stop with SimulationDiverged at the first step of a chunk where the run has run away
-    though every number is finite: contact forces beyond any pantograph, heads or the wire
-    under a moving force metres from rest, or the contact line lifted beyond the range of its
-    linear model (``uplift_limit`` of the catenary's parameters)."""
-    time, train_x = chunk.time, chunk.train_x
-    heights = np.column_stack([outputs.collector, outputs.force_wire])
-    contact = system.rows.collector >= 0  # rows on a pantograph (not the structure's own)
-    lift = np.column_stack([(outputs.collector - outputs.gap - chunk.row_surface)[:, contact],
-                            outputs.force_wire - chunk.force_surface])  # the wire's rise from rest, m
-    uplift_limit = system.case.catenary.uplift_limit
-    checks = [(row_force, MAX_CONTACT_FORCE, "a contact force reached {:.3g} N", "N", ""),
-              (np.abs(heights), MAX_DISPLACEMENT, "a pantograph head or the wire under a moving force reached "
-                                                  "z = {:.3g} m", "m", ""),
-              (lift, uplift_limit, "the contact line rose by {:.3g} m under a pantograph", "m",
-               ": far outside the small deflections of its linear model; check the uplift and the tensions")]
-    for values, limit, text, unit, why in checks:
-        if values.size and values.max() > limit:
-            step = int(np.argmax(values.max(axis=1)))
-            raise SimulationDiverged(float(time[step]), float(train_x[step]),
-                                     text.format(values[step].max()) + f", beyond {limit:g} {unit}{why}")
 
 
 def make_result(system: System, history: History, support_max: np.ndarray, *, solver: str, wall_time: float,

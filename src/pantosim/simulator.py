@@ -1,5 +1,6 @@
 """The stepping simulator: prepare a case, advance it in steps of any size, change its inputs
-between advances, save and restore its state, and take the result of what has run.
+between advances, save and restore its state, and take the result of what has run; and
+``simulate(case) -> Result``, the one call that runs a case to its end.
 
     sim = Simulator(case)
     while not sim.done:
@@ -26,14 +27,21 @@ import numpy as np
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
 from .case import MAX_BASE_DISPLACEMENT, MAX_SPEED_KMH, MIN_SPEED_KMH, Case
-from .errors import CaseError
-from .estimate import CHUNK_STEPS, budget_problems, chosen_solver, limits
+from .errors import CaseError, SimulationDiverged
 from .integrators import from_case
-from .results import check_chunk, chunk_forces, make_result
-from .sanity import sanity
+from .plan import (
+    CHUNK_STEPS,
+    MAX_CONTACT_FORCE,
+    MAX_DISPLACEMENT,
+    budget_problems,
+    chosen_solver,
+    limits,
+    sanity,
+)
+from .results import Result, chunk_forces, make_result
 from .solvers import get_solver
-from .solvers.history import History
-from .system import build_system, working_heights
+from .solvers.history import ChunkOutputs, History
+from .system import System, build_system, working_heights
 from .train import BaseMotion, Still, Trajectory, steps_until
 
 
@@ -244,3 +252,38 @@ class Simulator:
                              wall_time=self._wall, extra_run=info)
         result.summary["warnings"] = list(self.warnings)
         return result
+
+
+def simulate(case: Case, *, solver: str | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Result:
+    """Run ``case`` from start to end and return its Result.
+
+    ``solver`` overrides ``case.run.solver`` ("direct" or "modal"). ``progress(done, total)``
+    is called during the run with step counts.
+    """
+    sim = Simulator(case, solver=solver, progress=progress)
+    sim.advance()
+    return sim.result()
+
+
+def check_chunk(system: System, chunk, row_force: np.ndarray, outputs: ChunkOutputs) -> None:
+    """Stop with SimulationDiverged at the first step of a chunk where the run has run away
+    though every number is finite: contact forces beyond any pantograph, heads or the wire
+    under a moving force metres from rest, or the contact line lifted beyond the range of its
+    linear model (``uplift_limit`` of the catenary's parameters)."""
+    time, train_x = chunk.time, chunk.train_x
+    heights = np.column_stack([outputs.collector, outputs.force_wire])
+    contact = system.rows.collector >= 0  # rows on a pantograph (not the structure's own)
+    lift = np.column_stack([(outputs.collector - outputs.gap - chunk.row_surface)[:, contact],
+                            outputs.force_wire - chunk.force_surface])  # the wire's rise from rest, m
+    uplift_limit = system.case.catenary.uplift_limit
+    checks = [(row_force, MAX_CONTACT_FORCE, "a contact force reached {:.3g} N", "N", ""),
+              (np.abs(heights), MAX_DISPLACEMENT, "a pantograph head or the wire under a moving force reached "
+                                                  "z = {:.3g} m", "m", ""),
+              (lift, uplift_limit, "the contact line rose by {:.3g} m under a pantograph", "m",
+               ": far outside the small deflections of its linear model; check the uplift and the tensions")]
+    for values, limit, text, unit, why in checks:
+        if values.size and values.max() > limit:
+            step = int(np.argmax(values.max(axis=1)))
+            raise SimulationDiverged(float(time[step]), float(train_x[step]),
+                                     text.format(values[step].max()) + f", beyond {limit:g} {unit}{why}")

@@ -53,8 +53,8 @@ from .case import (
     schema_problems,
 )
 from .errors import CaseError
+from .plan import sanity
 from .results import sha256
-from .sanity import sanity
 from .saved import read_summary
 
 STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
@@ -214,7 +214,7 @@ def run_case(case_data: dict, case_dir: str) -> dict:
 
     Runs in a worker process: takes plain data so that any executor can ship it.
     """
-    from .simulation import simulate
+    from .simulator import simulate
 
     case = case_from_dict(case_data)
     result = simulate(case)
@@ -258,7 +258,7 @@ def worker_init() -> None:
         os._exit(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler, inherited by fork
-    from . import simulation  # noqa: F401 - import once per worker, not once per case
+    from . import simulator  # noqa: F401 - import once per worker, not once per case
 
 
 def finished_summary(out_dir: Path, item: StudyCase) -> dict | None:

@@ -67,7 +67,7 @@ def reference_case(speed_kmh: float, overrides: list[str] | None = None):
 def run_en50318(*, solver: str | None = None, overrides: list[str] | None = None) -> tuple[list[dict], list[Check]]:
     """Run the reference model at every speed of the ranges. Returns the statistics per speed
     ({"speed_kmh", quantity: value, ...}, the JSON cases) and every check."""
-    from .simulation import simulate
+    from .simulator import simulate
 
     cases, checks = [], []
     for ranges in reference_ranges():
