@@ -16,7 +16,7 @@ import statistics
 import time
 
 from pantosim import Simulator
-from pantosim.validation import reference_case
+from pantosim.en50318 import reference_case
 
 TRAILING = {"preset": "EN50318-2002", "name": "trailing", "offset": -200.0}
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from pantosim import plots
+from pantosim.en50318 import reference_ranges
 from pantosim.study import load_study, run_study, table_rows
-from pantosim.validation import reference_ranges
 
 HERE = Path(__file__).resolve().parent
 

@@ -9,8 +9,8 @@ import pytest
 from click.testing import CliRunner
 
 from pantosim.cli import main
+from pantosim.en50318 import QUANTITIES, Check, format_checks, reference_case, reference_ranges
 from pantosim.simulator import simulate
-from pantosim.validation import QUANTITIES, Check, format_checks, reference_case, reference_ranges
 
 pytestmark = pytest.mark.slow
 

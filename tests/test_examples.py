@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from pantosim import load_case, simulate
-from pantosim.report import finish_study
 from pantosim.study import load_study, run_study, table_rows
+from pantosim.study.finish import finish_study
 
 ALL = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
 STUDIES = [p for p in ALL if "sweep" in tomllib.loads(p.read_text())]

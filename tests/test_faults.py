@@ -17,11 +17,12 @@ from click.testing import CliRunner
 from test_cli import VALID
 from test_study import BASE, SLOW_BASE
 
-from pantosim import CaseError, load_case, open_result, simulate, study
+from pantosim import CaseError, load_case, open_result, simulate
 from pantosim._ownership import claim, write_marker
 from pantosim.cli import main
 from pantosim.results import Result
 from pantosim.study import load_study, run_study
+from pantosim.study import runner as study
 
 
 def invoke(*args):
@@ -367,7 +368,7 @@ def test_a_study_s_histories_open_lazily_from_one_store(tmp_path):
     import dask.array
 
     from pantosim import open_study_histories
-    from pantosim.report import finish_study
+    from pantosim.study.finish import finish_study
 
     path = write_study(tmp_path, [40, 80, 120])
     out = tmp_path / "out"

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from test_study import _base_dict
 
-from pantosim.report import finish_study, paper_agreement, paper_verdict
+from pantosim.paper import paper_agreement, paper_verdict
 from pantosim.study import run_study, study_from_dict
+from pantosim.study.finish import finish_study
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 

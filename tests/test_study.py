@@ -114,7 +114,7 @@ def test_zip_mode_and_replicates(tmp_path):
                   and r["point"] == "1"]
     assert len(p95) == 1 and float(p95[0]["std"]) == pytest.approx(np.percentile(replicates, 95), rel=1e-9)
     assert p95[0]["run.speed_kmh"] == "90" and p95[0]["case_id"] == ""
-    from pantosim.report import finish_study
+    from pantosim.study.finish import finish_study
 
     finished = finish_study(outcome)
     assert any("95th percentile" in note for note in finished["notes"])
@@ -270,7 +270,7 @@ def test_replicate_seeds_reproduce_exactly(tmp_path):
 
 
 def test_the_report_shows_each_zone_s_worst_case_over_the_sweep(tmp_path):
-    from pantosim.report import finish_study, zone_worst
+    from pantosim.study.finish import finish_study, zone_worst
 
     raw = {"base": _base_dict(), "sweep": {"run.speed_kmh": [60, 120]}}
     raw["base"]["run"]["zones"] = [{"name": "middle", "start": 10.0, "end": 15.0}]

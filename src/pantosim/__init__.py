@@ -17,7 +17,7 @@ from .case import Case, case_from_dict, load_case
 from .errors import CaseError, SimulationDiverged
 from .results import Result, open_result
 from .simulator import Simulator, SimulatorState, simulate
-from .study_store import open_study_histories
+from .study.store import open_study_histories
 
 __all__ = [
     "Case",

@@ -189,7 +189,7 @@ def validate(reference, as_json, solver, overrides):
 
     en50318: EN 50318:2002's reference catenary and pantograph at 250 and 300 km/h; forces in N
     over the two central spans, filtered at 20 Hz, and the largest steady-arm uplift there."""
-    from .validation import format_checks, run_en50318
+    from .en50318 import format_checks, run_en50318
 
     cases, checks = run_en50318(solver=solver, overrides=list(overrides))
     click.echo(json.dumps({"cases": cases}, indent=2) if as_json else format_checks(checks))
@@ -268,8 +268,8 @@ def _run_and_report(study, out_dir: Path, workers, scheduler, quiet: bool, with_
     """Run a study, write its outputs, print the recommendation; non-zero exit on failures."""
     import time
 
-    from .report import finish_study
     from .study import run_study
+    from .study.finish import finish_study
 
     started = time.perf_counter()
     click.echo(f"{len(study.cases)} cases -> {out_dir}/", err=True)

@@ -19,7 +19,7 @@ from .errors import CaseError, SimulationDiverged
 from .plan import MAX_DISPLACEMENT
 from .saved import check_summary, read_summary
 from .solvers.history import ChunkOutputs, History
-from .statistics import force_statistics, lowpass
+from .statistics import STAT_KEYS, force_statistics, lowpass
 from .system import System
 
 if TYPE_CHECKING:
@@ -308,7 +308,7 @@ def _statistics(force: np.ndarray, filtered: np.ndarray, reached: np.ndarray, st
     if stop > first:
         return force_statistics(force[first:stop], filtered[first:stop])
     # a partial result (Simulator.result before the window), or a zone not reached: none yet
-    return dict.fromkeys(("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct"))
+    return dict.fromkeys(STAT_KEYS)
 
 
 def _heads_and_wires(system: System, out: ChunkOutputs) -> tuple[np.ndarray, np.ndarray]:

@@ -7,6 +7,8 @@ from functools import lru_cache
 import numpy as np
 
 FILTER_ORDER = 4
+# the statistics of a pantograph's contact force, in the order every table gives them (N, and %)
+STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
 
 
 def lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:

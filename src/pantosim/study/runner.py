@@ -1,9 +1,4 @@
-"""Studies: sweeps over case keys, run on local processes or a Dask cluster, losing nothing.
-
-A study file names a base case (a path relative to the study file, or an inline ``[base]``
-table), a ``[sweep]`` of quoted dotted case keys with lists of values, ``mode = "grid"`` (every
-combination) or ``"zip"`` (values side by side), and ``replicates`` (each replicate sets
-``catenary.seed`` to its index, so random irregularities differ between them).
+"""Running a study on local processes or a Dask cluster, losing nothing.
 
 Every finished case is written at once under ``DIR/cases/<case id>/`` by renaming a complete
 folder into place; the id is a hash of the resolved case, so a rerun skips finished cases
@@ -19,9 +14,7 @@ at a time holds ``DIR/.lock``.
 from __future__ import annotations
 
 import contextlib
-import copy
 import ctypes
-import itertools
 import json
 import math
 import os
@@ -33,90 +26,19 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from .._atomic import clean_stale, folder_atomically, write_text_atomic
+from .._ownership import claim, is_ours, refuse_link
+from .._reading import is_regular, read_regular
+from ..case import MAX_FILE_BYTES, case_from_dict
+from ..errors import CaseError
+from ..results import sha256
+from ..saved import read_summary
+from .spec import Study, StudyCase
 
-from ._atomic import clean_stale, folder_atomically, write_text_atomic
-from ._ownership import claim, is_ours, refuse_link
-from ._reading import is_regular, read_regular
-from .case import (
-    MAX_FILE_BYTES,
-    Case,
-    Count,
-    FiniteFloat,
-    NonNegativeFloat,
-    PositiveFloat,
-    Text,
-    case_from_dict,
-    read_toml,
-    schema_problems,
-)
-from .errors import CaseError
-from .plan import sanity
-from .results import sha256
-from .saved import read_summary
-
-STAT_KEYS = ("mean", "std", "stat_max", "stat_min", "max", "min", "contact_loss_pct")
 WORKER_RETRIES = 1  # reruns of a case whose worker process died while running it
 BATCH_MAX = 32  # cases per task at most
-PERCENTILES = (5, 50, 95)  # of each statistic over a study's replicates, in study.csv and study.nc
 BYSTANDER_RETRIES = 5  # reruns of a case whose worker was ended because another worker died
-
-
-class Criteria(BaseModel):
-    """Current-collection quality criteria (EN 50367 / TSI ENE family, AC lines)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    max_std_ratio: PositiveFloat = 0.3  # σ ≤ 0.3·Fm
-    min_stat_min: FiniteFloat = 0.0  # Fm − 3σ > this (N): no predicted contact loss
-    max_stat_max: PositiveFloat = 350.0  # Fm + 3σ ≤ this (N), AC
-    max_contact_loss_pct: NonNegativeFloat = 0.0  # simulated contact loss, %
-
-    def check(self, stats: dict) -> dict[str, bool]:
-        """Which criteria one pantograph's statistics meet."""
-        return {
-            "std_ratio": stats["std"] <= self.max_std_ratio * stats["mean"],
-            "stat_min": stats["stat_min"] > self.min_stat_min,
-            "stat_max": stats["stat_max"] <= self.max_stat_max,
-            "contact_loss": stats["contact_loss_pct"] <= self.max_contact_loss_pct,
-        }
-
-
-class StudySpec(BaseModel):
-    """The study file, validated."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    title: Text = ""
-    base: Text | dict[str, Any]
-    sweep: dict[str, list[Any]] = {}
-    mode: Literal["grid", "zip"] = "grid"
-    replicates: Annotated[Count, Field(ge=1, le=100_000)] = 1
-    workers: Annotated[Count, Field(ge=1, le=1024)] | None = None
-    scheduler: Text | None = None  # Dask scheduler address
-    criteria: Criteria = Criteria()
-
-
-@dataclass(frozen=True)
-class StudyCase:
-    """One case of a study: its id, its place on the sweep axes and the resolved case."""
-
-    case_id: str
-    point: int  # index of the sweep point
-    axes: dict[str, Any]
-    replicate: int
-    case: Case
-
-
-@dataclass
-class Study:
-    spec: StudySpec
-    cases: list[StudyCase]
-    source: str = ""
-
-    @property
-    def axes(self) -> list[str]:
-        return list(self.spec.sweep)
 
 
 @dataclass
@@ -131,90 +53,12 @@ class StudyOutcome:
     interrupted: bool = False
 
 
-def load_study(path: str | Path) -> Study:
-    """Read and validate a study file and every case it expands to (errors name the key)."""
-    path = Path(path)
-    raw = read_toml(path)
-    try:
-        return study_from_dict(raw, base_dir=path.parent, source=str(path))
-    except CaseError as err:
-        raise err.located(str(path)) from None
-
-
-def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") -> Study:
-    try:
-        spec = StudySpec.model_validate(raw)
-    except ValidationError as err:
-        raise CaseError.of(schema_problems(StudySpec, err, raw)) from None
-    base = _base_case(spec, base_dir)
-    points = _sweep_points(spec)
-    cases = []
-    for point, axes in enumerate(points):
-        for replicate in range(spec.replicates):
-            overrides = dict(axes)
-            if spec.replicates > 1:
-                overrides["catenary.seed"] = replicate
-            try:
-                case = case_from_dict(base, overrides)
-                refused, _ = sanity(case)  # refused before any case of the study runs
-                if refused:
-                    raise CaseError.of(refused)
-            except CaseError as err:
-                where = ", ".join(f"{k} = {v!r}" for k, v in axes.items())
-                swept = any(key in axes for key, _ in err.problems)
-                base_file = None if swept or isinstance(spec.base, dict) else str(base_dir / spec.base)
-                raise CaseError.of([(f"sweep.{key}" if key in axes else key,
-                                     f"{reason} (in the case with {where})" if where else reason)
-                                    for key, reason in err.problems], file=base_file) from None
-            cases.append(StudyCase(case.digest(), point, axes, replicate, case))
-    return Study(spec=spec, cases=cases, source=source)
-
-
-def _base_case(spec: StudySpec, base_dir: Path) -> dict:
-    if isinstance(spec.base, dict):
-        return copy.deepcopy(spec.base)
-    return read_toml(base_dir / spec.base, key="base", what="the base case")
-
-
-def _sweep_points(spec: StudySpec) -> list[dict[str, Any]]:
-    keys = list(spec.sweep)
-    problems = []
-    for key, values in spec.sweep.items():
-        if not values:
-            problems.append((f"sweep.{key}", "needs at least one value"))
-        for value in values:
-            if not isinstance(value, int | float | str | bool):
-                problems.append((f"sweep.{key}", f"value {value!r} is not a number, string or boolean; sweep a "
-                                                 "key that holds one (a list-valued key cannot be an axis)"))
-        scalars = [repr(v) for v in values if isinstance(v, int | float | str | bool)]
-        repeated = sorted({v for v in scalars if scalars.count(v) > 1})
-        if repeated:
-            problems.append((f"sweep.{key}", f"value {', '.join(repeated)} is given twice; each point of an axis "
-                                             "must differ"))
-    if "catenary.seed" in spec.sweep and spec.replicates > 1:
-        problems.append(("sweep.catenary.seed", "replicates set catenary.seed to 0, 1, ...; sweep the seed or give "
-                                                "replicates, not both"))
-    if problems:
-        raise CaseError.of(problems)
-    if spec.mode == "zip":
-        lengths = {k: len(v) for k, v in spec.sweep.items()}
-        if len(set(lengths.values())) > 1:
-            raise CaseError(f"zip mode needs lists of one length; got {lengths}", key="sweep")
-        rows = zip(*spec.sweep.values())
-    else:
-        rows = itertools.product(*spec.sweep.values())
-    return [dict(zip(keys, row)) for row in rows] or [{}]
-
-
-# --------------------------------------------------------------------------- running
-
-
 def run_case(case_data: dict, case_dir: str) -> dict:
     """Run one case and put its outputs at ``case_dir`` in one step. Returns the summary.
 
     Runs in a worker process: takes plain data so that any executor can ship it.
     """
-    from .simulator import simulate
+    from ..simulator import simulate
 
     case = case_from_dict(case_data)
     result = simulate(case)
@@ -258,7 +102,7 @@ def worker_init() -> None:
         os._exit(1)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command line's handler, inherited by fork
-    from . import simulator  # noqa: F401 - import once per worker, not once per case
+    from .. import simulator  # noqa: F401 - import once per worker, not once per case
 
 
 def finished_summary(out_dir: Path, item: StudyCase) -> dict | None:
@@ -521,94 +365,3 @@ def _run_on_dask(address: str, todo: list[StudyCase], out: Path, record) -> None
         except BaseException:
             client.cancel(list(futures))
             raise
-
-
-# --------------------------------------------------------------------------- tables
-
-
-def table_rows(outcome: StudyOutcome) -> list[dict]:
-    """One row per finished case and pantograph: sweep axes, replicate, id, statistics."""
-    rows = []
-    for item in outcome.study.cases:
-        summary = outcome.summaries.get(item.case_id)
-        if summary is None:
-            continue
-        for panto in summary["pantographs"]:
-            rows.append({**item.axes, "point": item.point, "replicate": item.replicate, "case_id": item.case_id,
-                         "pantograph": panto["name"], **{k: panto[k] for k in STAT_KEYS},
-                         "support_uplift_max": summary["support_uplift_max"]})
-    return rows
-
-
-def write_tables(outcome: StudyOutcome) -> dict[str, Path]:
-    """study.csv (a row per case and pantograph) and study.nc (statistics over the axes)."""
-    import pandas as pd
-
-    from ._atomic import write_atomic
-
-    rows = table_rows(outcome)
-    frame = pd.DataFrame(rows)
-    paths = {"csv": outcome.out_dir / "study.csv", "netcdf": outcome.out_dir / "study.nc"}
-    axes = outcome.study.axes
-    grid = outcome.study.spec.mode == "grid"
-    columns = [*STAT_KEYS, "support_uplift_max"]
-    spread = None
-    if rows and outcome.study.spec.replicates > 1:  # the distribution over replicates, per point and pantograph
-        spread = (frame.groupby(["point", "pantograph"], sort=False)[columns]
-                  .quantile([q / 100 for q in PERCENTILES]).rename_axis(["point", "pantograph", "percentile"])
-                  .reset_index())
-        spread["percentile"] = (100 * spread["percentile"]).round().astype(int)
-        firsts = frame.drop_duplicates("point").set_index("point")[axes]
-        spread = spread.join(firsts, on="point")
-    table = frame if spread is None else pd.concat(
-        [frame, spread.assign(replicate="p" + spread["percentile"].astype(str), case_id="").drop(columns="percentile")],
-        ignore_index=True)
-    write_atomic(paths["csv"], lambda tmp: table[list(frame.columns)].to_csv(tmp, index=False))
-    if not rows:
-        return {"csv": paths["csv"]}
-    index = (axes if grid else ["point"]) + ["replicate", "pantograph"]
-    values = frame.set_index(index)[columns]
-    dataset = values.to_xarray()
-    if spread is not None:
-        by = (axes if grid else ["point"]) + ["percentile", "pantograph"]
-        percentiles = spread.set_index(by)[columns].to_xarray()
-        dataset = dataset.merge(percentiles.rename({name: f"{name}_percentile" for name in columns}))
-    if not grid:  # zip: the axes are coordinates along the sweep point
-        points = frame.drop_duplicates("point").sort_values("point")
-        dataset = dataset.assign_coords({axis: ("point", points[axis].to_numpy()) for axis in axes})
-    for name in [*STAT_KEYS, "support_uplift_max"]:
-        unit = "m" if name == "support_uplift_max" else "%" if name == "contact_loss_pct" else "N"
-        for variable in (name, f"{name}_percentile"):
-            if variable in dataset:
-                dataset[variable].attrs["units"] = unit
-    dataset.attrs.update(title=outcome.study.spec.title, source="pantosim study",
-                         description="contact-force statistics over the sweep axes (filtered, per EN 50317)")
-    write_atomic(paths["netcdf"], lambda tmp: dataset.to_netcdf(tmp))
-    return paths
-
-
-def study_summary(out_dir: str | Path) -> list[dict]:
-    """The statistics of a study folder, a row per case and pantograph: study.csv as written
-    by the last run, or (before any run ended) the summaries of the finished cases."""
-    out = Path(out_dir)
-    table = out / "study.csv"
-    if table.exists():
-        import pandas as pd
-
-        if not is_regular(table):
-            raise CaseError("study.csv is not a regular file", file=str(out))
-        try:
-            frame = pd.read_csv(table)
-        except Exception as err:  # noqa: BLE001 - whatever pandas makes of a damaged table
-            raise CaseError(f"study.csv cannot be read ({type(err).__name__}: {err})", file=str(out)) from None
-        return frame.astype(object).where(frame.notna(), None).to_dict("records")
-    rows = []
-    for path in sorted((out / "cases").glob("*/summary.json")):
-        try:
-            summary = read_summary(path)
-        except CaseError:
-            continue
-        for panto in summary.get("pantographs", []):
-            rows.append({"case_id": path.parent.name, "pantograph": panto["name"],
-                         **{k: panto.get(k) for k in STAT_KEYS}})
-    return rows

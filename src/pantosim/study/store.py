@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._atomic import write_atomic
+from .._atomic import write_atomic
 
 VARIABLES = ("contact_force", "contact_force_filtered", "position", "head_displacement", "wire_height")
 SAMPLE_CHUNK = 2**16
@@ -83,7 +83,7 @@ def open_study_histories(out_dir: str | Path):
     """The study's histories as a lazily loaded xarray Dataset (Dask arrays, chunk = a case)."""
     import xarray as xr
 
-    from .errors import CaseError
+    from ..errors import CaseError
 
     path = Path(out_dir) / FILE
     if not path.exists():
