@@ -5,8 +5,8 @@ import pytest
 from conftest import BAR, single_span
 from scipy.constants import g
 
-from pantosim.case import RigidCatenary
 from pantosim.catenary import build_catenary
+from pantosim.catenary.rigid import RigidCatenary
 
 
 def test_simply_supported_span_sags_5qL4_over_384EI():

@@ -7,8 +7,8 @@ import pytest
 from conftest import single_span
 
 from pantosim import cache, modes
-from pantosim.case import RigidCatenary
 from pantosim.catenary import build_catenary
+from pantosim.catenary.rigid import RigidCatenary
 
 
 @pytest.fixture

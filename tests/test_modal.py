@@ -140,8 +140,8 @@ def test_compiled_kernel_matches_pure_python_path():
 def test_self_residual_pass_equals_the_band_lookup(ends):
     """The per-chunk pass that reads each element's block of G once gives, at every point,
     exactly what the band lookup of each pair gives (held end DOFs included)."""
-    from pantosim.case import RigidCatenary
     from pantosim.catenary import build_catenary
+    from pantosim.catenary.rigid import RigidCatenary
     from pantosim.modes import catenary_modes, residual_band
     from pantosim.solvers import _kernel
 

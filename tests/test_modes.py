@@ -7,8 +7,8 @@ import scipy.linalg
 from conftest import BAR, single_span
 
 from pantosim import pantograph
-from pantosim.case import RigidCatenary
 from pantosim.catenary import build_catenary
+from pantosim.catenary.rigid import RigidCatenary
 from pantosim.modes import catenary_modes
 
 L = 8.0

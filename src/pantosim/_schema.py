@@ -61,3 +61,12 @@ def capped(count: float) -> int:
 # keys of a bar that set only heights (of the supports, or of the contact surface): bars that
 # differ in these alone share their matrices, modes and statics
 HEIGHT_KEYS = {"support_height_deviations", "support_height_std", "seed", "wear", "end_ramps"}
+
+
+class Zone(StrictModel):
+    """A stretch of line with statistics of its own: x from ``start`` to ``end`` (m), where
+    each pantograph's contact point is."""
+
+    name: Text = Field(min_length=1)
+    start: FiniteFloat  # m
+    end: FiniteFloat  # m

@@ -242,23 +242,23 @@ def presets_command(name):
         click.echo(f"  {key} = {json.dumps(value)}")
 
 
-def _wire_lines(catenary, speed_kmh: float) -> str:
-    """The wave-speed figures of a flexible catenary (a portal line's: of its flexible side, and
-    eq. 7 of its rail)."""
+def _wire_lines(wires, rail, speed_kmh: float) -> str:
+    """The wave-speed figures of a catenary of wires (``wires``), and eq. 7 of a conductor rail
+    beside it (``rail``: a portal line's), either may be None."""
     from .span import wave_speed, wire_criteria
 
-    flexible = catenary.flexible if catenary.type == "portal" else catenary
-    c = wire_criteria(flexible, speed_kmh)
-    within_70 = "met" if speed_kmh <= c["speed_limit_70pct_kmh"] else "NOT met"
-    lines = [
-        f"span L = {c['span_m']:g} m, speed v = {speed_kmh:g} km/h",
-        f"contact wire wave speed c = √(T/ρA): {c['wave_speed_m_s']:.2f} m/s = {c['wave_speed_kmh']:.1f} km/h",
-        f"v/c = {c['speed_ratio']:.3f}; Doppler factor α = (c − v)/(c + v) = {c['doppler_factor']:.3f}",
-        f"70 % of the wave speed (EN 50119): {c['speed_limit_70pct_kmh']:.1f} km/h -> {within_70}",
-        f"span-passing frequency v/L = {c['span_passing_frequency_hz']:.3f} Hz",
-    ]
-    if catenary.type == "portal":
-        rail = catenary.rigid
+    lines = []
+    if wires is not None:
+        c = wire_criteria(wires, speed_kmh)
+        within_70 = "met" if speed_kmh <= c["speed_limit_70pct_kmh"] else "NOT met"
+        lines += [
+            f"span L = {c['span_m']:g} m, speed v = {speed_kmh:g} km/h",
+            f"contact wire wave speed c = √(T/ρA): {c['wave_speed_m_s']:.2f} m/s = {c['wave_speed_kmh']:.1f} km/h",
+            f"v/c = {c['speed_ratio']:.3f}; Doppler factor α = (c − v)/(c + v) = {c['doppler_factor']:.3f}",
+            f"70 % of the wave speed (EN 50119): {c['speed_limit_70pct_kmh']:.1f} km/h -> {within_70}",
+            f"span-passing frequency v/L = {c['span_passing_frequency_hz']:.3f} Hz",
+        ]
+    if rail is not None:
         v = 3.6 * wave_speed(rail.bending_stiffness, rail.mass_per_length, rail.span)
         lines.append(f"conductor rail (span {rail.span:g} m): wave speed (eq. 7) {v:.1f} km/h")
     return "\n".join(lines)
@@ -337,13 +337,19 @@ def paper(out_dir, workers, scheduler, quiet):
 def span_command(case_file, speed_kmh, out_dir, overrides):
     """Print the analytical span criteria of the case's catenary at a speed (for a flexible
     catenary: the contact wire's wave speed, the Doppler factor and the 70 % rule)."""
+    from .catenary import TYPES
     from .span import analytical_criteria
 
     case = load_case(case_file, list(overrides))
-    if case.catenary.type != "rigid":
+    kind = TYPES[case.catenary.type]
+    if kind.rail != "":  # not a conductor rail as a whole: its wires' criteria, and its rail's eq. 7
+        wires, rail = kind.part(case.catenary, kind.wires), kind.part(case.catenary, kind.rail)
+        if wires is None and rail is None:
+            raise CaseError(f"catenary type {case.catenary.type!r} has no span criteria", key="catenary.type",
+                            file=str(case_file))
         if out_dir is not None:
             raise CaseError("the span curves (eqs. 7 and 8) are those of a rigid bar", key="--out", file=str(case_file))
-        click.echo(_wire_lines(case.catenary, speed_kmh))
+        click.echo(_wire_lines(wires, rail, speed_kmh))
         return
     c = analytical_criteria(case, speed_kmh)
     within_70 = "met" if speed_kmh <= c["speed_limit_70pct_kmh"] else "NOT met"

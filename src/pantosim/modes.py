@@ -61,7 +61,7 @@ def _compute(catenary, count, cutoff_hz):
     n = k.shape[0]
     if count is not None:
         return _lowest(k, m, min(count, n))
-    if getattr(catenary, "dense_modes", False) and n <= DENSE_CUTOFF_LIMIT:
+    if catenary.dense_modes and n <= DENSE_CUTOFF_LIMIT:
         # a catenary of wires has as many modes as strings, in proportion to f: to a cut-off,
         # a good share of its DOFs. One dense solve for all of them takes seconds where growing
         # Lanczos batches took minutes

@@ -273,10 +273,13 @@ def _wave_speed_problems(catenary, speed_kmh: float, warn: list) -> list[tuple[s
     """A catenary of wires run near or above its contact wire's wave speed √(T/ρA): warned
     beyond 70 % of it (EN 50119), refused at or above it, where a moving load on a taut
     string resonates and the linear model's response means nothing."""
-    wires = catenary.flexible if catenary.type == "portal" else catenary if catenary.type == "flexible" else None
+    from .catenary import TYPES
+
+    kind = TYPES[catenary.type]
+    wires = kind.part(catenary, kind.wires)
     if wires is None:
         return []
-    key = "catenary.flexible.contact_wire.tension" if catenary.type == "portal" else "catenary.contact_wire.tension"
+    key = ".".join(filter(None, ("catenary", kind.wires, "contact_wire.tension")))
     c_kmh = 3.6 * wires.contact_wire.wave_speed
     text = (f"the train reaches {speed_kmh:g} km/h, {100 * speed_kmh / c_kmh:.0f} % of the contact wire's wave "
             f"speed √(T/ρA) = {c_kmh:.1f} km/h")

@@ -183,8 +183,9 @@ def span_curves(case, out_dir: Path) -> dict[str, Path]:
     return save(fig, out_dir, "span_curves")
 
 
-# figures that belong to a catenary type, drawn in every study report of that type: (title, draw(case, out))
-CATENARY_FIGURES = {"rigid": [("Analytical span curves (eqs. 7 and 8)", span_curves)]}
+# figures that a catenary type may ask every study report of it to draw (catenary.TYPES's
+# report_figures): name -> (title, draw(case, out))
+FIGURES = {"span_curves": ("Analytical span curves (eqs. 7 and 8)", span_curves)}
 
 
 def line_forces(dataset: xr.Dataset, zones: list[dict], window: tuple[float, float], out_dir: Path) -> dict[str, Path]:

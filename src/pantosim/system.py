@@ -16,7 +16,7 @@ import scipy.linalg
 
 from . import pantograph as panto
 from .case import Case
-from .catenary import POINT_DOFS, build_catenary
+from .catenary import POINT_DOFS, Catenary, build_catenary
 from .train import BaseMotion, Trajectory, base_motion, case_trajectory, steps_until
 
 COMPLIANCE_SAMPLES = 1000  # static-rise samples for the working height (error < 0.01 % of F0)
@@ -75,7 +75,7 @@ class System:
     chain's lowest spring) is set by ``set_working_heights`` before a run."""
 
     case: Case
-    catenary: object
+    catenary: Catenary
     lumped: list  # the case's lumped pantographs
     moving_forces: list  # the case's moving-force pantographs
     chain_mass: np.ndarray  # (d, d) kg, block diagonal over the chains

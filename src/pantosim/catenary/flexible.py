@@ -23,17 +23,23 @@ solvers treat slackening through the contact rows' active set.
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import Annotated, Literal
 
 import numpy as np
 import scipy.sparse as sp
+from pydantic import Field
 from scipy.constants import g as STANDARD_GRAVITY
 from scipy.sparse.linalg import spsolve
 
+from .._schema import Count, NonNegativeFloat, PositiveFloat, StrictModel, Zone, capped
 from ..errors import CaseError
 from ..irregularity import wear_profile
 from . import beam
+from ._common import Wear, length_problems, random_wear_problems
 from ._mesh import as_tracks, hermite_points
 from .interface import FixedRows, OnePart, OutsideStructure
 
@@ -73,19 +79,19 @@ class FlexibleCatenaryModel(OnePart):
     def _owner(self) -> np.ndarray:
         return np.zeros(len(self.nodes) - 1, dtype=np.int64)
 
+    @property
+    def wires(self):
+        """The case's section of the catenary of wires (``FlexibleCatenary``)."""
+        return self.params
+
     def describe(self) -> dict:
-        p = self.params
-        flexible = p.flexible if p.type == "portal" else p
-        out = {"type": p.type, "length_m": float(self.nodes[-1] - self.nodes[0]), "elements": len(self.nodes) - 1,
-               "dofs": self.n_dofs, "droppers": len(self.dropper_x), "span_m": flexible.span,
-               "n_spans": flexible.n_spans, "encumbrance_m": flexible.encumbrance, "presag_m": flexible.presag,
-               "stagger_m": flexible.stagger, "wave_speed_m_s": flexible.contact_wire.wave_speed,
-               "dropper_x_m": [round(float(v), 6) for v in self.dropper_x],
-               "dropper_lengths_m": [round(float(v), 6) for v in self.dropper_length]}
-        if p.type == "portal":
-            out.update(tunnel=p.tunnel, rigid_span_m=p.rigid.span, rigid_n_spans=p.rigid.n_spans,
-                       transition_length_m=p.transition.length, transition_grading=p.transition.grading)
-        return out
+        wires = self.wires
+        return {"type": self.params.type, "length_m": float(self.nodes[-1] - self.nodes[0]),
+                "elements": len(self.nodes) - 1, "dofs": self.n_dofs, "droppers": len(self.dropper_x),
+                "span_m": wires.span, "n_spans": wires.n_spans, "encumbrance_m": wires.encumbrance,
+                "presag_m": wires.presag, "stagger_m": wires.stagger, "wave_speed_m_s": wires.contact_wire.wave_speed,
+                "dropper_x_m": [round(float(v), 6) for v in self.dropper_x],
+                "dropper_lengths_m": [round(float(v), 6) for v in self.dropper_length]}
 
     def irregularity(self, x: np.ndarray) -> np.ndarray:
         """Wear of the contact wire, raising its lower surface, m."""
@@ -381,3 +387,139 @@ def _hang(profile, dofs, blocks, weight, held, heights, point_loads: dict[int, f
     z[free] = spsolve(k[free][:, free].tocsc(), load[free] - k[free][:, held_local] @ z[held_local])
     profile[used] = z
     return k[held_local] @ z - load[held_local]
+
+
+# --------------------------------------------------------------------------- the case's section
+
+
+class Wire(StrictModel):
+    """A tensioned wire of a flexible catenary: an Euler–Bernoulli beam under axial tension."""
+
+    tension: PositiveFloat  # N
+    bending_stiffness: PositiveFloat  # N·m² (EI)
+    mass_per_length: PositiveFloat  # kg/m (ρA)
+
+    @property
+    def wave_speed(self) -> float:
+        """Speed of transverse waves √(T/ρA) of the wire as a string, m/s."""
+        return math.sqrt(self.tension / self.mass_per_length)
+
+
+class Droppers(StrictModel):
+    """The droppers of every span: at ``positions`` (m from the span's first support), each a
+    spring of ``stiffness`` that acts in tension only, with a clamp mass on each wire."""
+
+    positions: list[PositiveFloat] = Field(min_length=1)  # m, from each span's first support, increasing
+    stiffness: PositiveFloat  # N/m, in tension
+    clamp_mass_contact: NonNegativeFloat = 0.0  # kg, on the contact wire
+    clamp_mass_messenger: NonNegativeFloat = 0.0  # kg, on the messenger wire
+
+
+class SteadyArm(StrictModel):
+    """The steady arm at every support: a mass on the contact wire and a spring to ground."""
+
+    stiffness: PositiveFloat  # N/m, vertical
+    mass: NonNegativeFloat = 0.0  # kg, lumped on the contact wire
+
+
+class MessengerSupport(StrictModel):
+    """The messenger wire's support at every pole: a spring (and dashpot) to ground."""
+
+    stiffness: PositiveFloat  # N/m, vertical
+    mass: NonNegativeFloat = 0.0  # kg, lumped on the messenger wire
+    damping: NonNegativeFloat = 0.0  # N·s/m
+
+
+class FlexibleCatenary(StrictModel):
+    """Flexible catenary: a contact wire hung from a messenger wire by droppers, both wires
+    tensioned beams pinned at the first and last support. Heights are from the contact wire's
+    design height at the supports (z = 0); the messenger sits ``encumbrance`` above it there, and
+    the contact wire sags by ``presag`` at mid-span (a parabola through the supports). The
+    dropper lengths are found so that the contact wire takes those heights at rest."""
+
+    type: Literal["flexible"] = "flexible"
+    span: PositiveFloat  # m
+    n_spans: Annotated[Count, Field(ge=2)]
+    contact_wire: Wire
+    messenger_wire: Wire
+    droppers: Droppers
+    steady_arm: SteadyArm
+    messenger_support: MessengerSupport
+    encumbrance: PositiveFloat = 1.2  # m, messenger above the contact wire at the supports (system height)
+    presag: NonNegativeFloat = 0.0  # m, the contact wire's design sag at mid-span
+    stagger: NonNegativeFloat = 0.0  # m, lateral offset of the contact wire at the supports, alternating (reports only)
+    element_length: PositiveFloat = 0.5  # m, target finite-element length (the mesh also has nodes at droppers)
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
+    wear: Wear | None = None
+    seed: Annotated[Count, Field(lt=2**63)] = 0  # a study's replicate number (no random input yet)
+
+    @property
+    def length(self) -> float:
+        """Length of the line, m."""
+        return self.span * self.n_spans
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return 0.0, self.length
+
+    def window(self, skip_spans: int) -> tuple[float, float]:
+        """The line less ``skip_spans`` spans at each end, m."""
+        return skip_spans * self.span, self.length - skip_spans * self.span
+
+    def zones(self) -> list[Zone]:
+        return []
+
+    @property
+    def uplift_limit(self) -> float:
+        """Half the system height: by then the droppers have long gone slack and the wires are far
+        from the small deflections of the linear model, m."""
+        return 0.5 * self.encumbrance
+
+    def element_lengths(self) -> dict[str, float]:
+        """The element-length key (below catenary) with its value, m."""
+        return {"element_length": self.element_length}
+
+    def intervals(self) -> list[int]:
+        """Elements in each stretch of a span between support, droppers and support."""
+        breaks = [0.0, *self.droppers.positions, self.span]
+        return [max(1, capped(math.ceil(min((b - a) / self.element_length - 1e-9, 1e18))))
+                for a, b in itertools.pairwise(breaks)]
+
+    def size(self, cutoff_hz: float) -> dict[str, int]:
+        """DOFs, supports, lumped masses and (an over-estimate of) the modes below ``cutoff_hz``:
+        each wire's modes up to the wavenumber of a tensioned beam at the cut-off, plus one per
+        support and dropper."""
+        nodes = sum(self.intervals()) * self.n_spans + 1
+        dofs = 4 * nodes - 4
+        omega = 2 * math.pi * cutoff_hz
+        modes = 0
+        for wire in (self.contact_wire, self.messenger_wire):
+            ei, t, mu = wire.bending_stiffness, wire.tension, wire.mass_per_length
+            wavenumber = math.sqrt((-t + math.sqrt(t * t + 4 * ei * mu * omega**2)) / (2 * ei))
+            modes += capped(1.2 * self.length * wavenumber / math.pi)
+        droppers = len(self.droppers.positions) * self.n_spans
+        modes = min(dofs, modes + self.n_spans + 1 + droppers + 8)
+        masses = 2 * droppers + 2 * (self.n_spans + 1)
+        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "joints": 0, "wear_knots": 0,
+                "modes": modes, "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes,
+                "section_dofs": dofs, "section_supports": self.n_spans + 1, "sections": 1, "dense_modes": True,
+                "fixed_rows": droppers}
+
+    def problems(self) -> list[tuple[str, str]]:
+        """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
+        found = length_problems(self.length, "n_spans")
+        positions = self.droppers.positions
+        if any(b <= a for a, b in itertools.pairwise(positions)):
+            found.append(("droppers.positions", "positions must increase strictly along the span"))
+        if positions[-1] >= self.span:
+            found.append(("droppers.positions", f"a dropper at {positions[-1]} m lies at or beyond the span's end "
+                                                f"({self.span} m): positions are measured from the span's first "
+                                                "support"))
+        if self.element_length > self.span:
+            found.append(("element_length", f"element_length {self.element_length} m is longer than the span "
+                                            f"{self.span} m"))
+        if self.presag >= self.encumbrance:
+            found.append(("presag", f"presag {self.presag} m reaches the messenger's height at the supports "
+                                    f"(encumbrance {self.encumbrance} m)"))
+        found += random_wear_problems(self.wear)
+        return found

@@ -1,11 +1,12 @@
-"""Shared pieces of the catenary interface (see ``pantosim.catenary``)."""
+"""The catenary interface (``Catenary``, see ``pantosim.catenary``) and its shared pieces."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+import scipy.sparse as sp
 
 POINT_DOFS = 4
 ABSENT_HEIGHT = 100.0  # m: the surface a contact row sees where its bar is absent, far above any head
@@ -16,7 +17,7 @@ class Part(NamedTuple):
     dynamic DOFs are the catenary's from ``dof_offset`` on, and the x range it covers (m)."""
 
     dof_offset: int
-    model: object
+    model: Catenary  # the part's own model (a bar, or the whole line of one piece)
     start: float
     end: float
 
@@ -57,6 +58,7 @@ class OnePart:
     at x, in one pass): one contact surface, one part (itself), one section."""
 
     bars = 1  # a point is under at most one contact surface
+    dense_modes = False  # a bar's modes to a cut-off are few of its DOFs (a catenary of wires says True)
 
     @property
     def n_dofs(self) -> int:
@@ -95,3 +97,58 @@ class OnePart:
         the one surface, however given)."""
         dofs, weights, static = self._points(x)
         return dofs, weights, static + self.irregularity(x)
+
+
+@runtime_checkable
+class Catenary(Protocol):
+    """What every catenary model provides. SI units; z up; x along the track."""
+
+    mass: sp.csr_matrix  # kg, over the dynamic DOFs
+    stiffness: sp.csr_matrix  # N/m
+    damping: sp.csr_matrix  # N·s/m
+    support_x: np.ndarray  # m, x of every support (for uplift outputs)
+    support_dofs: np.ndarray  # dynamic DOF of each support's vertical displacement, −1 if held
+    fixed_rows: FixedRows  # unilateral elements of the structure (none for a rigid bar)
+    dense_modes: bool  # its modes to a cut-off are a good share of its DOFs: one dense eigensolution
+
+    @property
+    def n_dofs(self) -> int: ...
+
+    @property
+    def bars(self) -> int:
+        """How many contact surfaces may lie over one point (1; 2 on a line of sections): each
+        collector strip gets a contact row per bar slot."""
+
+    @property
+    def parts(self) -> list[Part]:
+        """The mechanically independent pieces, in DOF order (one for a single bar)."""
+
+    def section_index(self, x: np.ndarray, bar: int | None = None) -> np.ndarray:
+        """The section of slot ``bar`` over each x (−1: none; without ``bar``, the lowest)."""
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """x of the contact surface's first and last point, m."""
+
+    def locate(self, x: np.ndarray, bar: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Dynamic DOFs and weights (..., POINT_DOFS) of the contact surface at ``x`` (m): the
+        displacement there is (weights·u[dofs]).sum(-1), and the same weights spread a point
+        force. ``bar``: the bar slot (absent there: weights 0), or None for the lowest surface.
+        Raises OutsideStructure for x off the structure (no clipping beyond rounding)."""
+
+    def static_height(self, x: np.ndarray) -> np.ndarray:
+        """Height of the contact surface at rest under self-weight, m (smooth along x)."""
+
+    def irregularity(self, x: np.ndarray) -> np.ndarray:
+        """What the surface adds to the static height (wear), m (may vary on a short scale)."""
+
+    def surface_height(self, x: np.ndarray) -> np.ndarray:
+        """Static height plus irregularities (wear) of the contact surface, m."""
+
+    def geometry(self, x: np.ndarray, bar=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``locate(x, bar)`` and the surface height in one pass: dofs, weights, height (an
+        absent bar's height is ABSENT_HEIGHT, far above any head). ``bar`` may also give a slot
+        per column of x's last axis (the contact rows of a chunk, slot-major)."""
+
+    def describe(self) -> dict:
+        """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""

@@ -41,6 +41,7 @@ class Line:
     support_dofs: np.ndarray
     fixed_rows: FixedRows
     params: object
+    dense_modes = False  # bars: their modes to a cut-off are few of their DOFs
 
     @property
     def bars(self) -> int:

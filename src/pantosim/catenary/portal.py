@@ -18,23 +18,60 @@ support), as the rigid bar is installed at nominal height.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, fields, replace
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import Field
 
-from .flexible import FlexibleCatenaryModel, Layout, assemble, flexible_span
+from .._schema import Count, NonNegativeFloat, PositiveFloat, StrictModel, Zone, capped
+from ._common import Wear, length_problems, random_wear_problems
+from .flexible import FlexibleCatenary, FlexibleCatenaryModel, Layout, assemble, flexible_span
+from .rigid import RigidCatenary, Suspension
 
 FLEXIBLE_ZONE, BAR_ZONE = 0, 1  # Rayleigh pairs: the flexible side's, the rail's (also the transition's)
 
 
-def build(params) -> FlexibleCatenaryModel:
+@dataclass(frozen=True, eq=False)
+class PortalCatenaryModel(FlexibleCatenaryModel):
+    """A portal line's model: the flexible catenary's, assembled from the three stretches; what
+    it describes and where its wire is staggered are the flexible side's."""
+
+    @property
+    def wires(self):
+        return self.params.flexible
+
+    def describe(self) -> dict:
+        p = self.params
+        return {**super().describe(), "tunnel": p.tunnel, "rigid_span_m": p.rigid.span,
+                "rigid_n_spans": p.rigid.n_spans, "transition_length_m": p.transition.length,
+                "transition_grading": p.transition.grading}
+
+    def stagger(self, x: np.ndarray) -> np.ndarray:
+        """Lateral position of the contact wire on the flexible side, ± stagger at alternate
+        supports from its first; 0 on the transition and the rail (reports only), m."""
+        x = np.asarray(x, dtype=float)
+        start = 0.0  # where the flexible side begins: after the stretches before it
+        for name, length in self.params.pieces:
+            if name == "flexible":
+                break
+            start += length
+        wires = self.wires
+        inside = (x >= start) & (x <= start + wires.length)
+        phase = (x - start) / wires.span
+        return np.where(inside, wires.stagger * (1.0 - 2.0 * np.abs(np.mod(phase, 2.0) - 1.0)), 0.0)
+
+
+def build(params) -> PortalCatenaryModel:
     """Assemble a portal line's three stretches, in the tunnel's order, as one part."""
     pieces, x = [], 0.0
     for name, length in params.pieces:
         pieces += _pieces(params, name, x, after_bar=bool(pieces) and name == "flexible")
         x += length
     layout = Layout.join(pieces, params.length)
-    return assemble(params, layout, rayleigh=[params.flexible.rayleigh, params.rigid.rayleigh], key="catenary.flexible")
+    model = assemble(params, layout, rayleigh=[params.flexible.rayleigh, params.rigid.rayleigh],
+                     key="catenary.flexible")
+    return PortalCatenaryModel(**{item.name: getattr(model, item.name) for item in fields(model)})
 
 
 def _pieces(params, name: str, x0: float, *, after_bar: bool) -> list[Layout]:
@@ -98,3 +135,131 @@ def _bar_span(x0: float, length: float, element_length: float, bending, mass, su
         messenger_held=np.zeros(0, dtype=np.int64), droppers=np.zeros(0, dtype=np.int64), dropper_stiffness=1.0,
         clamp_masses=(0.0, 0.0), supports=np.array([0]), contact_springs=_suspension(suspension),
         messenger_springs=np.zeros((0, 4)), encumbrance=0.0)
+
+
+# --------------------------------------------------------------------------- the case's section
+
+
+class RigidSide(StrictModel):
+    """The conductor rail of a portal line: a rigid bar on equivalent suspensions, one every
+    ``span``."""
+
+    span: PositiveFloat  # m
+    n_spans: Annotated[Count, Field(ge=1)]
+    bending_stiffness: PositiveFloat  # N·m² (EI)
+    mass_per_length: PositiveFloat  # kg/m (ρA)
+    suspension: Suspension
+    element_length: PositiveFloat = 0.1  # m
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
+
+    @property
+    def length(self) -> float:
+        return self.span * self.n_spans
+
+
+class Transition(StrictModel):
+    """The transition bar at a tunnel portal: it takes up the contact wire, whose tension is
+    anchored at the portal, and grows in bending stiffness and mass per length from the wire's
+    values to the conductor rail's, on suspensions like the rail's. No published figures were
+    found for its length or grading: the defaults are this project's assumptions (see README)."""
+
+    length: PositiveFloat = 10.0  # m
+    grading: Literal["geometric", "linear"] = "geometric"  # how EI and ρA grow along it
+    suspensions: Annotated[Count, Field(ge=1)] = 2  # equally spaced along it, the first at its wire end
+    element_length: PositiveFloat = 0.1  # m
+    # where the contact wire's tension is anchored: at the rail end (the wire runs on, clamped in
+    # the transition bar, so its tension stiffens the bar's soft end) or at the wire end (the
+    # bar carries no tension)
+    anchor: Literal["rail_end", "wire_end"] = "rail_end"
+
+
+class PortalCatenary(StrictModel):
+    """A line through a tunnel portal: a flexible catenary, a transition bar, and the rigid
+    conductor rail inside the tunnel (``tunnel`` names the end of the line that lies inside it:
+    "start", a train leaving the tunnel; "end", a train entering it). The contact wire's tension
+    is anchored at the portal, the messenger's too; both sides are at the same nominal height."""
+
+    type: Literal["portal"]
+    tunnel: Literal["start", "end"] = "start"
+    flexible: FlexibleCatenary
+    rigid: RigidSide
+    transition: Transition = Transition()
+    wear: Wear | None = None
+    seed: Annotated[Count, Field(lt=2**63)] = 0
+
+    @property
+    def pieces(self) -> list[tuple[str, float]]:
+        """(name, length m) of the line's three stretches in order along x."""
+        order = [("flexible", self.flexible.length), ("transition", self.transition.length),
+                 ("rigid", self.rigid.length)]
+        return order[::-1] if self.tunnel == "start" else order
+
+    @property
+    def length(self) -> float:
+        return sum(length for _, length in self.pieces)
+
+    @property
+    def uplift_limit(self) -> float:
+        return self.flexible.uplift_limit
+
+    def element_lengths(self) -> dict[str, float]:
+        """Each stretch's element-length key (below catenary), the flexible side's first, m."""
+        return {"flexible.element_length": self.flexible.element_length,
+                "rigid.element_length": self.rigid.element_length,
+                "transition.element_length": self.transition.element_length}
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return 0.0, self.length
+
+    def window(self, skip_spans: int) -> tuple[float, float]:
+        """The line less ``skip_spans`` spans of its own kind at each end, m."""
+        spans = {"flexible": self.flexible.span, "rigid": self.rigid.span}
+        first, last = self.pieces[0][0], self.pieces[-1][0]
+        return skip_spans * spans[first], self.length - skip_spans * spans[last]
+
+    def zones(self) -> list[Zone]:
+        """A zone per stretch: the flexible catenary, the transition and the conductor rail."""
+        found, x = [], 0.0
+        for name, length in self.pieces:
+            found.append(Zone(name=name, start=x, end=x + length))
+            x += length
+        return found
+
+    def size(self, cutoff_hz: float) -> dict[str, int]:
+        """The flexible side's size, plus the bar's (transition and rail) DOFs and modes."""
+        size = dict(self.flexible.size(cutoff_hz))
+        # unvalidated: the rail's keys are validated as RigidSide, and a sound but huge line must
+        # reach the budget (its length may be beyond what a RigidCatenary accepts)
+        bar = RigidCatenary.model_construct(type="rigid", span=self.rigid.span, n_spans=self.rigid.n_spans,
+                            bending_stiffness=self.rigid.bending_stiffness, mass_per_length=self.rigid.mass_per_length,
+                            element_length=self.rigid.element_length, suspension=self.rigid.suspension).size(cutoff_hz)
+        transition = 2 * capped(math.ceil(self.transition.length / self.transition.element_length)) + 8
+        for key in ("dofs", "modes", "distinct_modes", "distinct_dofs", "section_modes", "section_dofs"):
+            size[key] += bar[key] + transition
+        size["supports"] += bar["supports"] + self.transition.suspensions
+        size["section_supports"] = size["supports"]
+        return size
+
+    def problems(self) -> list[tuple[str, str]]:
+        found = [(f"flexible.{key}", reason) for key, reason in self.flexible.problems()]
+        found += length_problems(self.rigid.length, "rigid.n_spans")
+        found += length_problems(self.length, "transition.length")
+        rigid = self.rigid
+        if rigid.element_length > rigid.span:
+            found.append(("rigid.element_length", f"element_length {rigid.element_length} m is longer than the span "
+                                                  f"{rigid.span} m"))
+        spacing = self.transition.length / self.transition.suspensions
+        if spacing > self.flexible.span:
+            found.append(("transition.length", f"the transition's {self.transition.suspensions} suspensions are "
+                                               f"{spacing:g} m apart, more than a span of the catenary "
+                                               f"({self.flexible.span:g} m): shorten the transition or give it more "
+                                               "suspensions"))
+        if self.transition.element_length > self.transition.length / self.transition.suspensions:
+            found.append(("transition.element_length", "element_length is longer than the spacing of the "
+                                                       "transition's suspensions"))
+        if self.rigid.bending_stiffness <= self.flexible.contact_wire.bending_stiffness:
+            found.append(("rigid.bending_stiffness", "the conductor rail must be stiffer than the contact wire it "
+                                                     "takes over from"))
+        found += random_wear_problems(self.wear)
+        return found

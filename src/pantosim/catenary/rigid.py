@@ -10,19 +10,34 @@ static profile z0(x), and the wire height is z0(x) + u(x, t).
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Annotated, Literal
 
 import numpy as np
 import scipy.sparse as sp
+from pydantic import AfterValidator, Field, create_model, model_validator
 from scipy.constants import g as STANDARD_GRAVITY
 from scipy.interpolate import PchipInterpolator
 from scipy.sparse.linalg import splu
 
-from .._schema import HEIGHT_KEYS
+from .._schema import (
+    HEIGHT_KEYS,
+    Count,
+    EndCondition,
+    FiniteFloat,
+    Flag,
+    NonNegativeFloat,
+    PositiveFloat,
+    StrictModel,
+    Zone,
+    capped,
+)
 from ..irregularity import end_ramp, wear_profile
 from . import beam
+from ._common import Wear, length_problems, within_a_wire
 from ._mesh import as_tracks, hermite_locate, hermite_points
 from .interface import FixedRows, OnePart, OutsideStructure
 
@@ -330,3 +345,311 @@ class _Statics:
         profile = prescribed.copy()
         profile[~self.held] = self.factor.solve(self.load_free - self.coupling @ prescribed[self.held])
         return profile
+
+
+# --------------------------------------------------------------------------- the case's section
+
+
+class Suspension(StrictModel):
+    """Equivalent suspension at every support: mass on the bar, spring and dashpot to ground."""
+
+    mass: NonNegativeFloat = 0.0  # kg
+    stiffness: PositiveFloat  # N/m
+    damping: NonNegativeFloat = 0.0  # N·s/m
+
+
+class PointMasses(StrictModel):
+    """Lumped masses on the bar at x = offset + j·every (j = 0, 1, ...) inside the line."""
+
+    mass: PositiveFloat  # kg
+    every: PositiveFloat | None = None  # m; None: a single mass at ``offset``
+    offset: NonNegativeFloat = 0.0  # m
+
+
+class Joint(StrictModel):
+    """Expansion or busbar joints in the bar, at x = offset + j·every (j = 0, 1, ...) inside the
+    bar, or once at ``offset``: a lumped mass, and a stretch of ``length`` centred on the joint
+    whose bending stiffness is ``stiffness_factor`` times the bar's (resolved to whole elements:
+    those whose middle lies in it), or, for a hinge, whose rotational stiffness is
+    ``rotational_stiffness`` (the stretch gets EI = k_θ·l, l its resolved length, so that its
+    bending compliance l/EI is 1/k_θ). ``misalignment_std`` gives each joint a seeded random
+    misalignment: the contact surface rises (or dips) by h ~ N(0, std) at the joint, along a
+    raised cosine over the joint's stretch. Expansion joints get a statistics zone each."""
+
+    kind: Literal["busbar", "expansion"] = "busbar"
+    offset: NonNegativeFloat = 0.0  # m
+    every: PositiveFloat | None = None  # m; None: a single joint at ``offset``
+    mass: NonNegativeFloat = 0.0  # kg
+    length: PositiveFloat = 0.5  # m
+    stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
+    rotational_stiffness: PositiveFloat | None = None  # N·m/rad: a hinge (instead of stiffness_factor)
+    misalignment_std: Annotated[NonNegativeFloat, AfterValidator(
+        lambda s: within_a_wire(3 * s, "3·misalignment_std") / 3)] = 0.0  # m, seeded random height of each bump
+
+    @model_validator(mode="after")
+    def _one_stiffness(self) -> Joint:
+        if self.rotational_stiffness is not None and "stiffness_factor" in self.model_fields_set:
+            raise ValueError("give stiffness_factor or rotational_stiffness (a hinge), not both")
+        return self
+
+    def positions(self, length: float) -> list[float]:
+        """x of every joint of the series on a bar of ``length`` (m), from the bar's start."""
+        if self.every is None:
+            return [self.offset]
+        count = capped(max(length * (1 + 1e-12) - self.offset, 0.0) / self.every) + 1
+        return [self.offset + j * self.every for j in range(min(count, 10**7))]
+
+
+class EndRamp(StrictModel):
+    """The end approach of a bar: its last ``length`` metres bend up, away from the pantograph,
+    by ``rise`` at the tip. No published figures exist; the defaults are this project's
+    assumption (see README)."""
+
+    length: PositiveFloat = 6.0  # m
+    rise: NonNegativeFloat = 0.01  # m
+
+
+class _BarKeys(StrictModel):
+    """Keys that describe one bar (one anchor section): the line's defaults, or a section's own."""
+
+    span: PositiveFloat  # m, distance between suspensions
+    n_spans: Annotated[Count, Field(ge=1)] | None = None  # with sections: each section's default
+    bending_stiffness: PositiveFloat  # N·m² (EI)
+    mass_per_length: PositiveFloat  # kg/m (ρA)
+    element_length: PositiveFloat = 0.1  # m, target finite-element length
+    ends: EndCondition | tuple[EndCondition, EndCondition] = "free"
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
+    suspension: Suspension
+    point_masses: list[PointMasses] = []  # offsets from the bar's start
+    joints: list[Joint] = []  # offsets from the bar's start
+    wear: Wear | None = None
+    end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None  # both ends, or (start, end)
+    support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
+    support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
+
+
+BAR_KEYS = tuple(_BarKeys.model_fields)
+
+
+def _section_model() -> type[StrictModel]:
+    """``Section``: a ``start``, an optional ``seed``, and every bar key of ``_BarKeys``,
+    optional (an omitted one takes the ``[catenary]`` value), with the same constraints."""
+    def optional(field):
+        kind = Annotated[field.annotation, *field.metadata] if field.metadata else field.annotation
+        return kind | None, None
+
+    bar_keys = {name: optional(field) for name, field in _BarKeys.model_fields.items()}
+    return create_model(
+        "Section", __base__=StrictModel, __doc__=(
+            "One anchor section of a line: its own bar from x = ``start`` (its first support, m) "
+            "over ``n_spans`` spans. Every other key is optional; an omitted one takes the "
+            "``[catenary]`` value. Positions inside the section (point masses, joints) are "
+            "measured from its start."),
+        start=(NonNegativeFloat, ...),  # m
+        seed=(Annotated[Count, Field(lt=2**63)] | None, None),  # default: derived from catenary.seed and the index
+        **bar_keys)
+
+
+Section = _section_model()
+
+
+RIGID_UPLIFT_LIMIT = 0.5  # m: a conductor rail lifted this far has left its clamps' travel many times over
+EXPANSION_ZONE_SPANS = 0.5  # an expansion joint's zone reaches this many spans to either side
+
+
+class RigidCatenary(_BarKeys):
+    """Overhead conductor rail: Euler–Bernoulli bars on equivalent Π suspensions; one bar, or a
+    chain of anchor sections (``sections``) that may overlap."""
+
+    type: Literal["rigid"] = "rigid"
+    gravity: Flag = True
+    seed: Annotated[Count, Field(lt=2**63)] = 0  # seeds the random support heights (a study's replicates vary it)
+    sections: list[Section] | None = None  # anchor sections in order along x (None: one bar from x = 0)
+
+    def bars(self) -> list[RigidCatenary]:
+        """The line's bars, each as a one-bar catenary starting at its own x = 0 (see
+        ``starts``): the sections with the line's values as defaults, or the line itself.
+        Section 0 keeps the line's seed, so one explicit section is the line without sections."""
+        return list(self._bars)
+
+    @cached_property
+    def _bars(self) -> tuple[RigidCatenary, ...]:  # validated once (the model is frozen)
+        if self.sections is None:
+            return (self,)
+        base = self.model_dump(exclude={"sections"})
+        bars = []
+        for index, section in enumerate(self.sections):
+            own = {key: getattr(section, key) for key in section.model_fields_set - {"start"}}
+            own.setdefault("seed", self.seed if index == 0 else _derived_seed(self.seed, index))
+            bars.append(RigidCatenary.model_validate({**base, **own}))
+        return tuple(bars)
+
+    @property
+    def starts(self) -> list[float]:
+        """x of each bar's first support, m."""
+        return [0.0] if self.sections is None else [s.start for s in self.sections]
+
+    @property
+    def length(self) -> float:
+        """Length of one bar in m (its n_spans spans)."""
+        return self.span * self.n_spans
+
+    @property
+    def end_conditions(self) -> tuple[EndCondition, EndCondition]:
+        return (self.ends, self.ends) if isinstance(self.ends, str) else tuple(self.ends)
+
+    @property
+    def ramps(self) -> tuple[EndRamp | None, EndRamp | None]:
+        """The end ramps at the start and at the end of the bar (None: level to the tip)."""
+        return (self.end_ramps, self.end_ramps) if not isinstance(self.end_ramps, tuple) else self.end_ramps
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """x of the line's first and last point, m."""
+        if self.sections is None:
+            return 0.0, self.length
+        ends = [start + bar.length for start, bar in zip(self.starts, self.bars())]
+        return self.starts[0], max(ends)
+
+    def window(self, skip_spans: int) -> tuple[float, float]:
+        """The line less ``skip_spans`` spans at each end (of its first and last bar), m."""
+        bars, starts = self.bars(), self.starts
+        return starts[0] + skip_spans * bars[0].span, starts[-1] + bars[-1].length - skip_spans * bars[-1].span
+
+    def zones(self) -> list[Zone]:
+        """The line's own zones: every overlap of two sections, and every expansion joint (half
+        a span to either side of it)."""
+        found = []
+        bars, starts = self.bars(), self.starts
+        for k in range(len(bars) - 1):
+            end = starts[k] + bars[k].length
+            if starts[k + 1] < end:
+                found.append(Zone(name=f"overlap {k + 1}-{k + 2}", start=starts[k + 1], end=end))
+        for start, bar in zip(starts, bars):
+            for joint in bar.joints:
+                if joint.kind != "expansion":
+                    continue
+                for x in joint.positions(bar.length):
+                    reach = EXPANSION_ZONE_SPANS * bar.span
+                    name = f"expansion joint at {start + x:g} m"
+                    found.append(Zone(name=name, start=max(start, start + x - reach),
+                                      end=min(start + bar.length, start + x + reach)))
+        return found
+
+    def size(self, cutoff_hz: float) -> dict[str, int]:
+        """What the model will hold, known before it is built: DOFs, supports, lumped masses
+        and (an over-estimate of) the modes below ``cutoff_hz``: the bar's bending modes up to
+        wavenumber (ω²ρA/EI)^¼, plus one per suspension. Over sections: the sums, and under
+        ``distinct_modes`` the modes of the distinct bars only (the modal solver's memory),
+        under ``section_modes`` (``_dofs``, ``_supports``) the most of any one bar."""
+        if self.sections is not None:
+            sizes = [bar.size(cutoff_hz) for bar in self.bars()]
+            total = {key: sum(size[key] for size in sizes) for key in sizes[0]}
+            distinct = {bar.model_dump_json(exclude=HEIGHT_KEYS): size for bar, size in zip(self.bars(), sizes)}
+            total["distinct_modes"] = sum(size["modes"] for size in distinct.values())
+            total["distinct_dofs"] = sum(size["dofs"] for size in distinct.values())
+            for key in ("modes", "dofs", "supports"):
+                total[f"section_{key}"] = max(size[key] for size in sizes)
+            total["sections"] = len(sizes)
+            return total
+        per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
+        def count(series):
+            return sum(1 if item.every is None else capped(max(self.length - item.offset, 0.0) / item.every) + 1
+                       for item in series)
+
+        wear = self.wear
+        knots = capped(self.length / wear.wavelength) + 2 if wear is not None and wear.random_std > 0 else 0
+        wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
+        dofs = 2 * (per_span * self.n_spans + 1)
+        modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
+        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": count(self.point_masses),
+                "joints": count(self.joints), "wear_knots": knots, "modes": modes,
+                "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes, "section_dofs": dofs,
+                "section_supports": self.n_spans + 1, "sections": 1}
+
+    @property
+    def uplift_limit(self) -> float:
+        """The contact line's rise from rest, m, beyond which its linear model means nothing."""
+        return RIGID_UPLIFT_LIMIT
+
+    def element_lengths(self) -> dict[str, float]:
+        """Every element-length key of the line (dotted, below catenary) with its value, m: the
+        line's, and each section's own."""
+        found = {"element_length": self.element_length}
+        for k, section in enumerate(self.sections or []):
+            if section.element_length is not None:
+                found[f"sections.{k}.element_length"] = section.element_length
+        return found
+
+    def problems(self) -> list[tuple[str, str]]:
+        """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""
+        if self.sections is None:
+            if self.n_spans is None:
+                return [("n_spans", "required key is missing (or give sections)")]
+            return self._bar_problems()
+        if not self.sections:
+            return [("sections", "give at least one section (or leave sections out for one bar)")]
+        found = []
+        for k, section in enumerate(self.sections):
+            if section.n_spans is None and self.n_spans is None:
+                found.append((f"sections[{k}].n_spans", "required key is missing (or give catenary.n_spans)"))
+        if found:
+            return found
+        bars, starts = self.bars(), self.starts
+        for k, bar in enumerate(bars):
+            found += [(f"sections[{k}].{key}", reason) for key, reason in bar._bar_problems()]
+        for k in range(len(bars) - 1):
+            end = starts[k] + bars[k].length
+            if starts[k + 1] <= starts[k]:
+                found.append((f"sections[{k + 1}].start", f"start {starts[k + 1]} m must lie beyond section {k + 1}'s "
+                                                          f"start ({starts[k]} m): sections go in order along x"))
+            elif starts[k + 1] > end:
+                found.append((f"sections[{k + 1}].start", f"start {starts[k + 1]} m leaves a gap after section "
+                                                          f"{k + 1}, which ends at {end} m: sections must touch or "
+                                                          "overlap"))
+            elif starts[k + 1] < starts[k] + 0.5 * bars[k].length:
+                found.append((f"sections[{k + 1}].start", f"section {k + 2} overlaps more than half of section "
+                                                          f"{k + 1}: overlaps are a few spans of two bars"))
+        for k in range(len(bars) - 2):
+            end = starts[k] + bars[k].length
+            if starts[k + 2] <= end:
+                found.append((f"sections[{k + 2}].start", f"section {k + 3} starts at {starts[k + 2]} m, before "
+                                                          f"section {k + 1} ends ({end} m): at most two bars may "
+                                                          "overlap at any point"))
+        return found
+
+    def _bar_problems(self) -> list[tuple[str, str]]:
+        found = length_problems(self.length, "n_spans")
+        if self.element_length > self.span:
+            found.append(("element_length", f"element_length {self.element_length} m is longer than the span "
+                                            f"{self.span} m"))
+        n_supports = self.n_spans + 1
+        if self.support_height_deviations is not None and len(self.support_height_deviations) != n_supports:
+            found.append(("support_height_deviations", f"needs one value per support ({n_supports}), got "
+                                                       f"{len(self.support_height_deviations)}"))
+        start, end = self.ramps
+        if start is not None and end is not None and start.length + end.length > self.length:
+            found.append(("end_ramps", f"the ramps ({start.length} m and {end.length} m) are longer together than "
+                                       f"the line ({self.length} m)"))
+        for i, joint in enumerate(self.joints):
+            if joint.offset > self.length:
+                found.append((f"joints[{i}].offset", f"offset {joint.offset} m lies beyond the line's end "
+                                                     f"({self.length} m)"))
+            if joint.every is not None and joint.every < joint.length:
+                found.append((f"joints[{i}].every", f"joints every {joint.every} m would overlap: each one's stretch "
+                                                    f"is {joint.length} m long"))
+            if joint.length < self.element_length:
+                found.append((f"joints[{i}].length", f"length {joint.length} m is shorter than one element "
+                                                     f"(element_length {self.element_length} m): the joint's stretch "
+                                                     "would hold no element; give a longer joint or a finer mesh"))
+        for i, pm in enumerate(self.point_masses):
+            if pm.offset > self.length:
+                found.append((f"point_masses[{i}].offset", f"offset {pm.offset} m lies beyond the line's end "
+                                                           f"({self.length} m)"))
+        return found
+
+
+def _derived_seed(seed: int, index: int) -> int:
+    """Section ``index``'s seed from the line's: a stream of its own, reproducible."""
+    digest = hashlib.sha256(f"{seed}/section/{index}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") >> 1

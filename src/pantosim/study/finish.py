@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import plots
+from ..catenary import TYPES
 from ..paper import paper_agreement, paper_verdict
 from ..report import format_rows, html_table, write_report
 from ..span import DESIGN_QUANTILE, recommend
@@ -97,7 +98,8 @@ def finish_study(outcome, *, with_paper: bool = False) -> dict:
     if spread:
         figures["Distributions over the replicates (whiskers at the 5th and 95th percentiles)"] = spread["png"]
     first = study.cases[0].case
-    for title, draw in plots.CATENARY_FIGURES.get(first.catenary.type, ()):  # what this catenary type draws
+    for name in TYPES[first.catenary.type].report_figures:  # what this catenary type asks to be drawn
+        title, draw = plots.FIGURES[name]
         figures[title] = draw(first, out)["png"]
 
     notes = []

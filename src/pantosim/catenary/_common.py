@@ -1,0 +1,44 @@
+"""What the catenary types' schemas share: the wear of the contact surface, and the bounds that
+keep a line and its irregularities physical."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import AfterValidator
+
+from .._schema import NonNegativeFloat, PositiveFloat, StrictModel
+
+MAX_IRREGULARITY = 0.02  # m: deeper than the whole section of any contact wire (AC-150: 14.8 mm high)
+MAX_LINE_LENGTH = 1e7  # m: ten thousand kilometres, beyond any line (and any study of one)
+
+
+def within_a_wire(depth: float, what: str) -> float:
+    if depth > MAX_IRREGULARITY:
+        raise ValueError(f"{what} {depth:g} m is deeper than any contact wire or conductor rail's wear allowance "
+                         f"(at most {MAX_IRREGULARITY:g} m)")
+    return depth
+
+
+class Wear(StrictModel):
+    """Wear of the contact surface, W(x) = (A/2)(1 − cos 2πx/λ), raising the surface; with
+    ``random_std`` > 0 plus a seeded random wear: depths |N(0, σ)| (wear only removes) at knots
+    every λ, joined by a monotone cubic (PCHIP, so never negative). A and 3σ are at most
+    MAX_IRREGULARITY."""
+
+    amplitude: Annotated[NonNegativeFloat, AfterValidator(lambda a: within_a_wire(a, "the amplitude"))]  # m (A)
+    wavelength: PositiveFloat  # m (λ)
+    random_std: Annotated[NonNegativeFloat, AfterValidator(lambda s: within_a_wire(3 * s, "3·random_std") / 3)] = 0.0
+
+
+def length_problems(length: float, key: str) -> list[tuple[str, str]]:
+    if length > MAX_LINE_LENGTH:
+        return [(key, f"the line would be {length:.3g} m long, beyond {MAX_LINE_LENGTH:g} m: no line is")]
+    return []
+
+
+def random_wear_problems(wear: Wear | None) -> list[tuple[str, str]]:
+    if wear is not None and wear.random_std > 0:
+        return [("wear.random_std", "random wear is modelled on the rigid catenary only; give the periodic wear "
+                                    "(amplitude, wavelength) alone")]
+    return []
