@@ -46,6 +46,7 @@ from ._schema import (  # noqa: F401 - the strict types, re-exported for the cas
 )
 from .catenary import TYPES
 from .errors import CaseError
+from .plan import SOLVER_CHOICES
 
 # --------------------------------------------------------------------------- pantographs
 
@@ -155,7 +156,7 @@ class Run(StrictModel):
     speed_kmh: Speed | None = None  # constant speed, km/h
     speed_profile: Annotated[list[tuple[FiniteFloat, Speed]], Field(min_length=1)] | None = None  # [[x m, km/h]]
     dt: PositiveFloat = 1e-4  # s
-    solver: Literal["auto", "direct", "modal"] = "auto"  # auto: modal, unless one bar is too long for it
+    solver: Literal[SOLVER_CHOICES] = "auto"  # auto: modal, unless one bar is too long for it (plan.SOLVERS)
     integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
     hht_alpha: Annotated[FiniteFloat, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05
     start: FiniteFloat | None = None  # m, leading pantograph's x at the first step

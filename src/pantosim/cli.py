@@ -13,6 +13,7 @@ from . import presets
 from ._version import __version__
 from .case import load_case
 from .errors import CaseError, SimulationDiverged
+from .plan import SOLVER_CHOICES
 
 EXIT_OUTPUT = 1  # the outputs could not be written (disk full, read-only)
 EXIT_INPUT = 2
@@ -64,7 +65,7 @@ _set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VAL
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: results/<case name>).")
 @_set_option
-@click.option("--solver", type=click.Choice(["auto", "direct", "modal"]), default=None, help="Override run.solver.")
+@click.option("--solver", type=click.Choice(SOLVER_CHOICES), default=None, help="Override run.solver.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def run(case_file, out_dir, overrides, solver, quiet):
     """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics.
@@ -182,7 +183,7 @@ def modes(case_file, count, as_json, overrides):
 @main.command()
 @click.argument("reference", type=click.Choice(["en50318"]))
 @click.option("--json", "as_json", is_flag=True, help="Print {\"cases\": [{\"speed_kmh\", \"mean\", ...}]} (N, m).")
-@click.option("--solver", type=click.Choice(["auto", "direct", "modal"]), default=None, help="Override run.solver.")
+@click.option("--solver", type=click.Choice(SOLVER_CHOICES), default=None, help="Override run.solver.")
 @_set_option
 def validate(reference, as_json, solver, overrides):
     """Run a standard's reference model and judge it against its ranges (exit 1 if a row fails).
@@ -203,7 +204,7 @@ def validate(reference, as_json, solver, overrides):
               help="Largest relative change of a statistic that counts as converged.")
 @click.option("--json", "as_json", is_flag=True,
               help='Print {"converged", "tolerance", "variations": [{"what", "from", "to", "pantographs"}]}.')
-@click.option("--solver", type=click.Choice(["auto", "direct", "modal"]), default=None, help="Override run.solver.")
+@click.option("--solver", type=click.Choice(SOLVER_CHOICES), default=None, help="Override run.solver.")
 @_set_option
 def check(case_file, tolerance, as_json, solver, overrides):
     """Say whether a run is converged: rerun the case with half the element length, half dt and

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .case import Case, case_from_dict
-from .plan import chosen_solver
+from .plan import SOLVERS, chosen_solver
 
 COMPARED = ("mean", "std", "max", "min")  # N, over the analysis window, filtered (summary.json)
 CUTOFF_FACTOR = 2.0  # the modal solver's refined cut-off, times the case's
@@ -26,7 +26,7 @@ def refinements(case: Case, solver: str) -> list[tuple[str, float, float, dict]]
     first = next(iter(lengths.values()))
     found = [("element_length", first, first / 2, {f"catenary.{key}": value / 2 for key, value in lengths.items()}),
              ("dt", case.run.dt, case.run.dt / 2, {"run.dt": case.run.dt / 2})]
-    if solver == "modal":
+    if SOLVERS[solver].truncated:
         cutoff = case.run.mode_cutoff_hz
         found.append(("mode_cutoff_hz", cutoff, CUTOFF_FACTOR * cutoff,
                       {"run.mode_cutoff_hz": CUTOFF_FACTOR * cutoff}))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .modes import BAND_ENTRIES, DENSE_CUTOFF_LIMIT, DENSE_LIMIT
@@ -89,7 +90,7 @@ def footprint(case, solver: str | None = None) -> Footprint:
     solver = chosen_solver(case, solver)
     size = case.catenary.size(case.run.mode_cutoff_hz)
     steps = steps_until(case_trajectory(case), case.travel[1], case.run.dt)
-    n, supports, probes = size["dofs"], size["supports"], len(case.run.probes)
+    n, probes = size["dofs"], len(case.run.probes)
     lumped = [p for p in case.pantographs if p.model == "lumped"]
     rows = sum(len(p.strips) for p in lumped) * (2 if size["sections"] > 1 else 1)  # a row per strip and bar slot
     rows += size.get("fixed_rows", 0)  # and the structure's (droppers)
@@ -97,23 +98,8 @@ def footprint(case, solver: str | None = None) -> Footprint:
     pantographs = len(case.pantographs)
 
     # sparse assembly: 16 entries per element and matrix, as COO (value, row, column) then CSR
-    mesh = 3 * 16 * (n // 2) * 3
-    if solver == "modal":
-        # per distinct bar: its modes and residual flexibility; then the live bars stacked (up to
-        # LIVE_SECTIONS of them, none extra for a single bar), at the peak of one bar's eigensolution
-        m, n_k, m_k, s_k = size["modes"], size["section_dofs"], size["section_modes"], size["section_supports"]
-        distinct = size["distinct_dofs"] / max(n_k, 1)  # distinct bars, counted as the largest
-        live = 0 if size["sections"] == 1 else LIVE_SECTIONS
-        dense = n_k <= DENSE_LIMIT or (size.get("dense_modes", False) and n_k <= DENSE_CUTOFF_LIMIT)
-        eigen = 4 * n_k * n_k if dense else 4 * n_k * m_k + 12 * n_k  # dense eigh, or Lanczos
-        band = min(BAND_ENTRIES, n_k * (2 * n_k - 1))  # the residual flexibility's band, at most its cap
-        kept = (distinct + live**2) * n_k * m_k + (distinct + live) * band  # the stack is block-diagonal
-        mesh += max(eigen, n_k * m_k + band + SOLVE_BLOCK * n_k) + kept
-        fixed = (distinct + live**2) * (2 * n_k + m_k) * s_k  # residual and modes at the supports
-    else:
-        m = 0
-        mesh += 40 * n + SOLVE_BLOCK * n  # banded matrices and factors, static solves
-        fixed = 2 * n * supports  # the response at the supports
+    solver_mesh, fixed, m = SOLVERS[solver].memory(size)
+    mesh = 3 * 16 * (n // 2) * 3 + solver_mesh
     per_fixed_point = 2 * n + m  # residual (modal) or response (direct) at a probe, and its modes
     # histories: train position and speed and each pantograph's force, and if kept the gap and
     # collector per row and the wire under each moving force; joined once (2×), then the
@@ -141,6 +127,53 @@ def footprint(case, solver: str | None = None) -> Footprint:
         "pantographs": FLOAT * (8 * sum(len(p.masses) for p in lumped) ** 2 + 3 * rows * (rows + 1)),
     }
     return Footprint(steps=steps, dofs=n, modes=m, parts=parts)
+
+
+# --------------------------------------------------------------------------- the solvers
+
+
+def _modal_memory(size: dict) -> tuple[float, float, int]:
+    """The modal solver's arrays (entries): its set-up and kept model, the modes and residual
+    flexibility at the supports, and the modes it keeps. Per distinct bar: its modes and
+    residual flexibility; then the live bars stacked (up to LIVE_SECTIONS of them, none extra
+    for a single bar), at the peak of one bar's eigensolution."""
+    m, n_k, m_k, s_k = size["modes"], size["section_dofs"], size["section_modes"], size["section_supports"]
+    distinct = size["distinct_dofs"] / max(n_k, 1)  # distinct bars, counted as the largest
+    live = 0 if size["sections"] == 1 else LIVE_SECTIONS
+    dense = n_k <= DENSE_LIMIT or (size.get("dense_modes", False) and n_k <= DENSE_CUTOFF_LIMIT)
+    eigen = 4 * n_k * n_k if dense else 4 * n_k * m_k + 12 * n_k  # dense eigh, or Lanczos
+    band = min(BAND_ENTRIES, n_k * (2 * n_k - 1))  # the residual flexibility's band, at most its cap
+    kept = (distinct + live**2) * n_k * m_k + (distinct + live) * band  # the stack is block-diagonal
+    mesh = max(eigen, n_k * m_k + band + SOLVE_BLOCK * n_k) + kept
+    fixed = (distinct + live**2) * (2 * n_k + m_k) * s_k  # residual and modes at the supports
+    return mesh, fixed, m
+
+
+def _direct_memory(size: dict) -> tuple[float, float, int]:
+    """The direct solver's arrays (entries): banded matrices and factors, static solves, and the
+    response at the supports; it keeps no modes."""
+    n = size["dofs"]
+    return 40 * n + SOLVE_BLOCK * n, 2 * n * size["supports"], 0
+
+
+@dataclass(frozen=True)
+class SolverEntry:
+    """A solver, registered once: the module of its ``Stepper`` (``solvers.base``), its arrays
+    as a function of the catenary's size (``memory``: set-up and model entries, entries at the
+    fixed points, modes kept), and whether it keeps modes to a cut-off (run.mode_cutoff_hz)."""
+
+    module: str
+    memory: Callable[[dict], tuple[float, float, int]]
+    truncated: bool
+
+
+# the one solver table: the case schema, the command line, the footprint, the sanity checks and
+# the dispatcher (solvers.get_solver) read it; "auto" chooses among them (chosen_solver)
+SOLVERS = {
+    "direct": SolverEntry("pantosim.solvers.direct", _direct_memory, truncated=False),
+    "modal": SolverEntry("pantosim.solvers.modal", _modal_memory, truncated=True),
+}
+SOLVER_CHOICES = ("auto", *SOLVERS)
 
 
 def limits() -> tuple[float, float]:
@@ -222,7 +255,7 @@ def sanity(case, solver: str | None = None) -> tuple[list[tuple[str, str]], list
         elif steps < STEPS_WARN:
             warn.append((key, text + f" for a period error under 1 % ({STEPS_WARN} steps)"))
 
-    if solver == "modal":
+    if SOLVERS[solver].truncated:
         # a warning only: a slow or quasi-static run need not excite its highest modes
         resolve(run.mode_cutoff_hz, "run.dt", "the highest mode kept (run.mode_cutoff_hz)", may_refuse=False)
     heads = {p.name: math.sqrt(case.contact.stiffness / p.masses[0]) / (2 * math.pi)
@@ -232,7 +265,7 @@ def sanity(case, solver: str | None = None) -> tuple[list[tuple[str, str]], list
         contact_hz = heads[name]
         # the contact oscillation is excited in every run with contact: refused when not resolved
         resolve(contact_hz, "run.dt", f"pantograph {name!r}'s head on the contact spring", may_refuse=True)
-        if solver == "modal" and contact_hz > run.mode_cutoff_hz:
+        if SOLVERS[solver].truncated and contact_hz > run.mode_cutoff_hz:
             refuse.append(("run.mode_cutoff_hz",
                            f"the contact frequency of pantograph {name!r}, √(contact.stiffness/m_head) = "
                            f"{contact_hz:.4g} Hz, lies above the mode cut-off {run.mode_cutoff_hz:g} Hz, so the "

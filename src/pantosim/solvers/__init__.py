@@ -1,29 +1,21 @@
 """Time integrators of the assembled system.
 
-A solver module offers ``NAME`` and a ``Stepper(system, integrator)`` class with:
-
-- ``static_rise(dofs, weights, forces)``: the static rise (m) of the contact surface at points
-  (S, N, 4) under forces (S, N) at the same points, per sample, from the solver's own model;
-- ``start(chunk)``: the static equilibrium at the chunk's single step (step 0), as outputs;
-- ``advance(chunk)``: integrate the chunk's steps, returning ``ChunkOutputs``; raises
-  ``SimulationDiverged`` with the time and place;
-- ``get_state()`` / ``set_state(state)``: a deep copy of everything that carries over between
-  steps, and its restoration (rollback);
-- ``support_max``: the running maxima of the support displacements (m), and ``info`` (dict).
-
-A new solver is a new module registered here.
+A solver is a module with ``NAME`` and a ``Stepper(system, integrator)`` class that fulfils
+``base.Stepper``, and one line of the solver table (``plan.SOLVERS``: its module, its memory
+and whether it truncates to modes); ``get_solver`` imports it by that line.
 """
 
 from __future__ import annotations
 
-from . import direct, modal
+import importlib
 
-SOLVERS = {direct.NAME: direct, modal.NAME: modal}
+from ..plan import SOLVERS
 
 
 def get_solver(name: str):
-    """The solver module called ``name``."""
+    """The solver module called ``name`` (a key of ``plan.SOLVERS``)."""
     try:
-        return SOLVERS[name]
+        entry = SOLVERS[name]
     except KeyError:
         raise ValueError(f"unknown solver {name!r}; available: {', '.join(SOLVERS)}") from None
+    return importlib.import_module(entry.module)
