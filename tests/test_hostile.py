@@ -383,3 +383,8 @@ def test_a_key_that_addresses_an_odd_list_entry_is_a_case_error(tmp_case, tmp_pa
     study.write_text(f'base = "{path.name}"\n[sweep]\n"{key}" = [1, 2]\n')
     result = CliRunner().invoke(main, ["study", str(study), "--out", str(tmp_path / "s"), "--quiet"])
     assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+
+
+def test_a_train_longer_than_the_line_names_the_rearmost_pantographs_offset(tmp_case):
+    path = tmp_case(replace("offset = -9.0", "offset = -500.0"))
+    assert_refused(run(path), path, "pantographs.trailing.offset", "the pantographs span 500")

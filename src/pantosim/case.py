@@ -585,8 +585,9 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
     length = x_last - x_first
     lowest, highest = case.train_extent
     if highest - lowest >= length:
-        return problems + [("pantographs", f"the pantographs span {highest - lowest} m, more than the line "
-                                           f"({length} m)")]
+        rearmost = min(case.pantographs, key=lambda p: p.offset)  # its offset is what spreads the train
+        return problems + [(f"{where[rearmost.name]}.offset", f"the pantographs span {highest - lowest} m, more "
+                                                              f"than the line ({length} m)")]
     start, end = case.travel
     first, last = x_first - lowest, x_last - highest
     tol = 1e-9 * length

@@ -21,10 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from . import flexible, portal, rigid
-from .interface import POINT_DOFS, Catenary, FixedRows, OutsideStructure, Part
+from .interface import POINT_DOFS, Catenary, CatenaryParams, FixedRows, OutsideStructure, Part
 
-__all__ = ["POINT_DOFS", "TYPES", "Catenary", "CatenaryType", "FixedRows", "OutsideStructure", "Part",
-           "build_catenary"]
+__all__ = ["POINT_DOFS", "TYPES", "Catenary", "CatenaryParams", "CatenaryType", "FixedRows", "OutsideStructure",
+           "Part", "build_catenary"]
 
 
 @dataclass(frozen=True)

@@ -152,3 +152,34 @@ class Catenary(Protocol):
 
     def describe(self) -> dict:
         """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""
+
+
+@runtime_checkable
+class CatenaryParams(Protocol):
+    """What every catenary type's case section (its schema) provides, before a model is built.
+    Lengths in m."""
+
+    type: str  # the section's tag, a key of catenary.TYPES
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """x of the line's first and last point."""
+
+    @property
+    def uplift_limit(self) -> float:
+        """The contact line's rise from rest beyond which its linear model means nothing."""
+
+    def window(self, skip_spans: int) -> tuple[float, float]:
+        """The line less ``skip_spans`` spans at each end: the statistics' window."""
+
+    def zones(self) -> list:
+        """The line's own stretches with statistics of their own (``Zone``)."""
+
+    def problems(self) -> list[tuple[str, str]]:
+        """What its keys' types cannot check: (key below catenary, reason) pairs."""
+
+    def size(self, cutoff_hz: float) -> dict[str, int]:
+        """What the model will hold, known before it is built (DOFs, supports, modes, ...)."""
+
+    def element_lengths(self) -> dict[str, float]:
+        """Every element-length key (below catenary) with its value."""
