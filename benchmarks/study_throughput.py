@@ -40,7 +40,7 @@ def loop_rate(repeats: int = 5) -> float:
 def run(n: int, workers: int, histories: str) -> dict:
     import tomllib
 
-    from pantosim.case import _set_dotted
+    from pantosim.case.loading import _set_dotted
     from pantosim.study import run_study, study_from_dict
 
     base = tomllib.loads(CASE.read_text())
