@@ -41,7 +41,8 @@ from .plan import (
 from .results import Result, chunk_forces, make_result
 from .solvers import get_solver
 from .solvers.history import ChunkOutputs, History
-from .system import System, build_system, working_heights
+from .statics import working_heights
+from .system import System, build_system
 from .train import BaseMotion, Still, Trajectory, steps_until
 
 

@@ -251,9 +251,10 @@ class Stepper:
                 probe_lo[on], probe_hi[on] = j, j + count
             d, j, c = d + size, j + count, c + n_s
         # transposed for the kernel's batched products (BLAS takes them as they are)
-        return phi, band, _kernel.Fixed(np.ascontiguousarray(probe_rows.T), probe_lo, probe_hi, probe_res,
-                                        np.ascontiguousarray(support_rows.T), support_lo,
-                                        support_hi, support_res)
+        return phi, band, _kernel.Fixed(probe_rows_t=np.ascontiguousarray(probe_rows.T), probe_lo=probe_lo,
+                                        probe_hi=probe_hi, probe_residual=probe_res,
+                                        support_rows_t=np.ascontiguousarray(support_rows.T), support_lo=support_lo,
+                                        support_hi=support_hi, support_residual=support_res)
 
     def _live(self, chunk: Chunk) -> tuple[np.ndarray, np.ndarray]:
         """The parts that may be stepped in the chunk (C,), and which of them are at each step
@@ -277,7 +278,8 @@ class Stepper:
     def _make_operators(self, group: _Group, a0: float, a1: float, damping_factor: float, weight: float):
         s = self.system
         it = self.integrator
-        coef = _kernel.Coefficients(it.dt, it.alpha, it.beta, it.gamma, a0, a1, weight, s.support_every)
+        coef = _kernel.Coefficients(dt=it.dt, alpha=it.alpha, beta=it.beta, gamma=it.gamma, a0=a0, a1=a1,
+                                    weight=weight, support_every=s.support_every)
         inv_s = 1.0 / (a0 + damping_factor * group.cmod + weight * group.omega2)
         mp, cp, kp = s.chain_mass, s.chain_damping, s.chain_stiffness
         inv_sp = np.linalg.inv(a0 * mp + damping_factor * cp + weight * kp) if len(mp) else np.zeros((0, 0))
@@ -287,8 +289,9 @@ class Stepper:
         tq = inv_sp @ (e + it.alpha * kp)
         tv = inv_sp @ (it.dt * e - (weight - it.alpha) * cp)
         ta = inv_sp @ (c_u * e - weight * c_v * cp)
-        modes = _kernel.Modes(group.phi, inv_s, group.omega2, group.cmod, group.band)
-        return coef, modes, _kernel.Chain(inv_sp, tq, tv, ta), self._structure(group, inv_s, weight)
+        modes = _kernel.Modes(phi=group.phi, inv_s=inv_s, omega2=group.omega2, cmod=group.cmod, band=group.band)
+        chain = _kernel.Chain(inv_sp=inv_sp, tq=tq, tv=tv, ta=ta)
+        return coef, modes, chain, self._structure(group, inv_s, weight)
 
     def _structure(self, group: _Group, inv_s: np.ndarray, weight: float) -> _kernel.Structure:
         """The structure's rows for a group's calls with effective inverse ``inv_s``: shapes
@@ -305,7 +308,7 @@ class Stepper:
         shapes = _mode_rows(group.phi, dofs, fixed.weights)
         cross = (shapes * inv_s) @ group.phi.T + residual / weight
         h = np.einsum("gk,fgk->fg", fixed.weights, cross[:, dofs])
-        return _kernel.Structure(shapes, 0.5 * (h + h.T), np.ascontiguousarray(cross))
+        return _kernel.Structure(shapes=shapes, h=0.5 * (h + h.T), cross=np.ascontiguousarray(cross))
 
     def _structure_residual(self, group: _Group, dofs: np.ndarray, weights: np.ndarray) -> np.ndarray:
         """G·N (F, n_stack) of the structure's rows: each part's left-out modes under a unit load
@@ -342,8 +345,9 @@ class Stepper:
         def joined(name):
             return getattr(parts[0], name) if len(parts) == 1 else np.concatenate([getattr(p, name) for p in parts])
 
-        return _kernel.State(joined("eta"), joined("deta"), joined("ddeta"), st.q, st.dq, st.ddq, joined("fprev"),
-                             st.qload_prev, st.active, joined("support_max"))
+        return _kernel.State(eta=joined("eta"), deta=joined("deta"), ddeta=joined("ddeta"), q=st.q, dq=st.dq,
+                             ddq=st.ddq, fprev=joined("fprev"), qload_prev=st.qload_prev, active=st.active,
+                             support_max=joined("support_max"))
 
     def _keep_state(self, group: _Group, state: _kernel.State) -> None:
         """Copy a group's joined state back into its parts (one part's arrays were its own)."""
@@ -438,10 +442,12 @@ class Stepper:
                                                                  chunk.force_surface[a:b], np.arange(n_f))
                 row_surface = row_surface + self._forces_rise(group, row_dofs, row_weights, force_dofs, force_weights,
                                                               chunk.force_values[a:b], len(structure.shapes))
-            rows = _kernel.Rows(s.rows.collector[stepped], s.rows.stiffness[stepped], row_dofs, row_weights,
-                                row_surface, self_residual, lo[a, stepped], hi[a, stepped])
-            loads = _kernel.Loads(force_dofs, force_weights, chunk.force_values[a:b], chunk.force_surface[a:b],
-                                  chunk.pantograph_load[a:b], response[a:b], force_hi[a:b])
+            rows = _kernel.Rows(collector=s.rows.collector[stepped], stiffness=s.rows.stiffness[stepped],
+                                dofs=row_dofs, weights=row_weights, surface=row_surface, self_residual=self_residual,
+                                mode_lo=lo[a, stepped], mode_hi=hi[a, stepped])
+            loads = _kernel.Loads(dofs=force_dofs, weights=force_weights, values=chunk.force_values[a:b],
+                                  surface=chunk.force_surface[a:b], pantograph=chunk.pantograph_load[a:b],
+                                  pantograph_response=response[a:b], mode_hi=force_hi[a:b])
             every = len(stepped) == n_r  # then the kernel writes the chunk's outputs in place
             call_out = ChunkOutputs(out.gap[a:b] if every else np.empty((b - a, len(stepped))),
                                     out.collector[a:b] if every else np.empty((b - a, len(stepped))),
