@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import BAR, make_case
 
-import pantosim.system as system_module
+import pantosim.statics as system_module
 from pantosim import Simulator, simulate
 from pantosim.contact import resolve_active_set
 

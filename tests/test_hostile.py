@@ -116,8 +116,18 @@ def test_under_resolved_step_is_warned_or_refused(tmp_case):
 def test_contact_stiffer_than_the_cutoff_is_refused_for_the_modal_solver_only(tmp_case):
     path = tmp_case(replace("dt = 5e-4", "dt = 1e-5") + "[contact]\nstiffness = 1e8\n")
     assert_refused(run(path), path, "run.mode_cutoff_hz", 'run.solver = "direct"')
-    case = load_case(path)
+    case = load_case(path, {"run.solver": "direct"})  # accepted on the direct solver, at load already
     assert not sanity(case, "direct")[0]
+    assert run(path, "--solver", "direct").exit_code == 0
+
+
+def test_the_budget_and_the_numerics_are_reported_together_before_anything_is_built(tmp_case):
+    path = tmp_case(replace("element_length = 0.4", "element_length = 1e-5").replace("dt = 5e-4", "dt = 4e-2"))
+    result = run(path)
+    assert result.exit_code == 2 and "3 problems" in result.output, result.output
+    assert "catenary.element_length: the run would need" in result.output  # the budget
+    assert "run.dt: dt = 0.04 s gives" in result.output and "meaningless" in result.output  # the numerics
+    assert "the Nyquist frequency" in result.output  # and the cross-key check
 
 
 @pytest.mark.parametrize(("key", "value", "reason"), [

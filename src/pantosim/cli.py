@@ -74,11 +74,11 @@ def run(case_file, out_dir, overrides, solver, quiet):
     from .results import check_replaceable
     from .simulator import simulate
 
-    case = load_case(case_file, list(overrides))
+    case = load_case(case_file, _with_solver(overrides, solver))  # checked on the solver it will run on
     out_dir = out_dir or Path("results") / case_file.stem
     check_replaceable(out_dir)  # before the run, not after it
     try:  # problems only the models find (a cut-off below the first mode) belong to the file too
-        result = _with_progress(lambda progress: simulate(case, solver=solver, progress=progress), quiet)
+        result = _with_progress(lambda progress: simulate(case, progress=progress), quiet)
     except CaseError as err:
         raise err.located(str(case_file)) from None
     for warning in result.summary["warnings"]:
@@ -86,6 +86,11 @@ def run(case_file, out_dir, overrides, solver, quiet):
     result.save(out_dir)
     click.echo(format_summary(result.summary))
     click.echo(f"results written to {out_dir}/")
+
+
+def _with_solver(overrides, solver: str | None) -> list[str]:
+    """The --set overrides, with --solver as one more (so that the case is checked on it)."""
+    return [*overrides, f"run.solver={solver}"] if solver else list(overrides)
 
 
 def _with_progress(job, quiet: bool):
@@ -192,7 +197,7 @@ def validate(reference, as_json, solver, overrides):
     over the two central spans, filtered at 20 Hz, and the largest steady-arm uplift there."""
     from .en50318 import format_checks, run_en50318
 
-    cases, checks = run_en50318(solver=solver, overrides=list(overrides))
+    cases, checks = run_en50318(overrides=_with_solver(overrides, solver))
     click.echo(json.dumps({"cases": cases}, indent=2) if as_json else format_checks(checks))
     if not all(check.passed for check in checks):
         sys.exit(1)
@@ -211,9 +216,9 @@ def check(case_file, tolerance, as_json, solver, overrides):
     (modal) twice the mode cut-off, and judge each statistic's change (exit 1 if not converged)."""
     from .convergence import check_convergence, format_check
 
-    case = load_case(case_file, list(overrides))
+    case = load_case(case_file, _with_solver(overrides, solver))
     try:
-        report = check_convergence(case, tolerance=tolerance, solver=solver,
+        report = check_convergence(case, tolerance=tolerance,
                                    progress=lambda text: click.echo(f"running: {text}", err=True))
     except CaseError as err:  # a refinement beyond the budget, say: the file's key and the reason
         raise err.located(str(case_file)) from None

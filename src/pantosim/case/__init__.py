@@ -19,7 +19,7 @@ from .._schema import (
     Text,
 )
 from .loading import MAX_DEPTH, MAX_FILE_BYTES, case_from_dict, load_case, parse_value, read_toml
-from .problems import check_geometry, schema_problems
+from .problems import case_problems, schema_problems
 from .schema import (
     MAX_BASE_DISPLACEMENT,
     OUTPUT_VARIABLES,
@@ -36,5 +36,5 @@ __all__ = [
     "MAX_BASE_DISPLACEMENT", "MAX_DEPTH", "MAX_FILE_BYTES", "MAX_MAGNITUDE", "MAX_SPEED_KMH", "MIN_POSITIVE",
     "MIN_SPEED_KMH", "OUTPUT_VARIABLES", "BaseMotion", "Case", "Contact", "Count", "FiniteFloat", "Flag",
     "NonNegativeFloat", "Output", "Pantograph", "PositiveFloat", "Run", "Speed", "Text", "Uplift", "case_from_dict",
-    "check_geometry", "load_case", "parse_value", "read_toml", "schema_problems",
+    "case_problems", "load_case", "parse_value", "read_toml", "schema_problems",
 ]

@@ -14,7 +14,7 @@ from pydantic import ValidationError
 from .. import presets
 from .._reading import NotRegular, TooLarge, read_regular
 from ..errors import CaseError
-from .problems import check_geometry, dotted, schema_problems
+from .problems import case_problems, dotted, schema_problems
 from .schema import Case
 
 
@@ -97,7 +97,7 @@ def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | 
         case = Case.model_validate(data)
     except ValidationError as err:
         raise CaseError.of(schema_problems(Case, err, data)) from None
-    problems = check_geometry(case)
+    problems = case_problems(case)
     if problems:
         raise CaseError.of(problems)
     return case

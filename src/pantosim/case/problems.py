@@ -106,8 +106,11 @@ def dotted(loc: tuple, data: Any = None) -> str:
     return text
 
 
-def check_geometry(case: Case) -> list[tuple[str, str]]:
-    """Checks that span several sections of the case: (key, reason) for each problem found."""
+def case_problems(case: Case) -> list[tuple[str, str]]:
+    """The problems of a case that its schema accepted, (key, reason) each, in one pass: the
+    checks across keys (the run's, the catenary's own, the train against the line, window,
+    zones, probes), then, for a case sound in those, what it would cost (the budget) and
+    whether its numbers would mean anything on its own solver (``plan.sanity``), together."""
     run = case.run
     problems = [(f"run.{key}", reason) for key, reason in run.problems()]
     if problems:  # the checks below need a speed
@@ -162,10 +165,10 @@ def check_geometry(case: Case) -> list[tuple[str, str]]:
         if x in seen:
             problems.append((f"run.probes[{i}]", f"probe at {x} m is given twice"))
         seen.add(x)
-    if not problems:
-        from ..plan import budget_problems
+    if not problems:  # a sound case: what it costs and whether its numbers mean anything, together
+        from ..plan import budget_problems, sanity
 
-        problems += budget_problems(case)
+        problems += budget_problems(case) + sanity(case)[0]
     if run.filter_hz >= 0.5 / run.dt:  # the step is what resolves: the filter is the standard's (EN 50317)
         problems.append(("run.dt", f"dt {run.dt:g} s puts the Nyquist frequency ({0.5 / run.dt:g} Hz) at or below "
                                    f"the statistics' filter (run.filter_hz = {run.filter_hz:g} Hz); choose dt below "

@@ -26,7 +26,6 @@ from ..case import (
     schema_problems,
 )
 from ..errors import CaseError
-from ..plan import sanity
 
 
 class Criteria(BaseModel):
@@ -108,10 +107,7 @@ def study_from_dict(raw: dict, *, base_dir: Path = Path("."), source: str = "") 
             if spec.replicates > 1:
                 overrides["catenary.seed"] = replicate
             try:
-                case = case_from_dict(base, overrides)
-                refused, _ = sanity(case)  # refused before any case of the study runs
-                if refused:
-                    raise CaseError.of(refused)
+                case = case_from_dict(base, overrides)  # its numerics too: refused before any case runs
             except CaseError as err:
                 where = ", ".join(f"{k} = {v!r}" for k, v in axes.items())
                 swept = any(key in axes for key, _ in err.problems)
