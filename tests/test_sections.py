@@ -238,7 +238,7 @@ def test_auto_picks_modal_per_section_and_direct_for_one_long_bar():
 
     run = {"speed_kmh": 160.0, "end": 100.0}
     long_bar = make_case(bar(n_spans=500), PANTOGRAPH, run)  # 4 km in one piece
-    assert long_bar.catenary.size(150.0)["section_modes"] > AUTO_MAX_MODES
+    assert long_bar.catenary.size(150.0).section_modes > AUTO_MAX_MODES
     assert chosen_solver(long_bar) == "direct"
     assert chosen_solver(long_bar, "modal") == "modal"  # asked for, it is what runs
     sections = make_case(bar(n_spans=32, sections=[{"start": 248.0 * k} for k in range(17)]), PANTOGRAPH, run)

@@ -76,8 +76,8 @@ def chosen_solver(case, solver: str | None = None) -> str:
     if solver != "auto":
         return solver
     size = case.catenary.size(case.run.mode_cutoff_hz)
-    dense = size.get("dense_modes", False) and size["section_dofs"] <= DENSE_CUTOFF_LIMIT  # one dense eigensolution
-    if size["section_modes"] > AUTO_MAX_MODES and not dense:
+    dense = size.dense_modes and size.section_dofs <= DENSE_CUTOFF_LIMIT  # one dense eigensolution
+    if size.section_modes > AUTO_MAX_MODES and not dense:
         return "direct"
     max_bytes = limits()[1]
     if footprint(case, "modal").bytes > max_bytes >= footprint(case, "direct").bytes:
@@ -90,10 +90,10 @@ def footprint(case, solver: str | None = None) -> Footprint:
     solver = chosen_solver(case, solver)
     size = case.catenary.size(case.run.mode_cutoff_hz)
     steps = steps_until(case_trajectory(case), case.travel[1], case.run.dt)
-    n, probes = size["dofs"], len(case.run.probes)
+    n, probes = size.dofs, len(case.run.probes)
     lumped = [p for p in case.pantographs if p.model == "lumped"]
-    rows = sum(len(p.strips) for p in lumped) * (2 if size["sections"] > 1 else 1)  # a row per strip and bar slot
-    rows += size.get("fixed_rows", 0)  # and the structure's (droppers)
+    rows = sum(len(p.strips) for p in lumped) * (2 if size.sections > 1 else 1)  # a row per strip and bar slot
+    rows += size.fixed_rows  # and the structure's (droppers)
     forces = len(case.pantographs) - len(lumped)
     pantographs = len(case.pantographs)
 
@@ -110,15 +110,15 @@ def footprint(case, solver: str | None = None) -> Footprint:
     per_step = 2 + pantographs + (2 * rows + forces if full else 0)
     histories = steps * (2 * per_step + 3 * pantographs + (3 * pantographs + rows + 1 if full else 0))
     histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step + 2 * rows)  # a chunk's geometry, loads, outputs
-    if size["sections"] > 1 and full and output.keeps("contact_force_by_section"):
-        by_section = 2 * pantographs * size["sections"] * (steps // output.decimate + 1)  # and its copy
+    if size.sections > 1 and full and output.keeps("contact_force_by_section"):
+        by_section = 2 * pantographs * size.sections * (steps // output.decimate + 1)  # and its copy
     else:
         by_section = 0
     parts = {
         "catenary.element_length": FLOAT * (mesh + fixed),
-        "catenary.point_masses": FLOAT * 16 * 3 * size["point_masses"],
-        "catenary.joints": FLOAT * 16 * 3 * size["joints"],
-        "catenary.wear.wavelength": FLOAT * 12 * size["wear_knots"],  # random wear's knots and its cubic
+        "catenary.point_masses": FLOAT * 16 * 3 * size.point_masses,
+        "catenary.joints": FLOAT * 16 * 3 * size.joints,
+        "catenary.wear.wavelength": FLOAT * 12 * size.wear_knots,  # random wear's knots and its cubic
         "run.probes": FLOAT * probes * (per_fixed_point + (3 * steps if full else 0) + 2 * CHUNK_STEPS),
         "run.dt": FLOAT * histories,
         "output.variables": FLOAT * by_section,
@@ -132,15 +132,15 @@ def footprint(case, solver: str | None = None) -> Footprint:
 # --------------------------------------------------------------------------- the solvers
 
 
-def _modal_memory(size: dict) -> tuple[float, float, int]:
+def _modal_memory(size) -> tuple[float, float, int]:
     """The modal solver's arrays (entries): its set-up and kept model, the modes and residual
     flexibility at the supports, and the modes it keeps. Per distinct bar: its modes and
     residual flexibility; then the live bars stacked (up to LIVE_SECTIONS of them, none extra
     for a single bar), at the peak of one bar's eigensolution."""
-    m, n_k, m_k, s_k = size["modes"], size["section_dofs"], size["section_modes"], size["section_supports"]
-    distinct = size["distinct_dofs"] / max(n_k, 1)  # distinct bars, counted as the largest
-    live = 0 if size["sections"] == 1 else LIVE_SECTIONS
-    dense = n_k <= DENSE_LIMIT or (size.get("dense_modes", False) and n_k <= DENSE_CUTOFF_LIMIT)
+    m, n_k, m_k, s_k = size.modes, size.section_dofs, size.section_modes, size.section_supports
+    distinct = size.distinct_dofs / max(n_k, 1)  # distinct bars, counted as the largest
+    live = 0 if size.sections == 1 else LIVE_SECTIONS
+    dense = n_k <= DENSE_LIMIT or (size.dense_modes and n_k <= DENSE_CUTOFF_LIMIT)
     eigen = 4 * n_k * n_k if dense else 4 * n_k * m_k + 12 * n_k  # dense eigh, or Lanczos
     band = min(BAND_ENTRIES, n_k * (2 * n_k - 1))  # the residual flexibility's band, at most its cap
     kept = (distinct + live**2) * n_k * m_k + (distinct + live) * band  # the stack is block-diagonal
@@ -149,11 +149,11 @@ def _modal_memory(size: dict) -> tuple[float, float, int]:
     return mesh, fixed, m
 
 
-def _direct_memory(size: dict) -> tuple[float, float, int]:
+def _direct_memory(size) -> tuple[float, float, int]:
     """The direct solver's arrays (entries): banded matrices and factors, static solves, and the
     response at the supports; it keeps no modes."""
-    n = size["dofs"]
-    return 40 * n + SOLVE_BLOCK * n, 2 * n * size["supports"], 0
+    n = size.dofs
+    return 40 * n + SOLVE_BLOCK * n, 2 * n * size.supports, 0
 
 
 @dataclass(frozen=True)
@@ -163,7 +163,7 @@ class SolverEntry:
     fixed points, modes kept), and whether it keeps modes to a cut-off (run.mode_cutoff_hz)."""
 
     module: str
-    memory: Callable[[dict], tuple[float, float, int]]
+    memory: Callable[..., tuple[float, float, int]]  # of a catenary.CatenarySize
     truncated: bool
 
 

@@ -41,7 +41,7 @@ from ..irregularity import wear_profile
 from . import beam
 from ._common import Wear, length_problems, random_wear_problems
 from ._mesh import as_tracks, hermite_points
-from .interface import FixedRows, OnePart, OutsideStructure
+from .interface import CatenarySize, FixedRows, OnePart, OutsideStructure
 
 
 @dataclass(frozen=True, eq=False)
@@ -485,7 +485,7 @@ class FlexibleCatenary(StrictModel):
         return [max(1, capped(math.ceil(min((b - a) / self.element_length - 1e-9, 1e18))))
                 for a, b in itertools.pairwise(breaks)]
 
-    def size(self, cutoff_hz: float) -> dict[str, int]:
+    def size(self, cutoff_hz: float) -> CatenarySize:
         """DOFs, supports, lumped masses and (an over-estimate of) the modes below ``cutoff_hz``:
         each wire's modes up to the wavenumber of a tensioned beam at the cut-off, plus one per
         support and dropper."""
@@ -500,10 +500,8 @@ class FlexibleCatenary(StrictModel):
         droppers = len(self.droppers.positions) * self.n_spans
         modes = min(dofs, modes + self.n_spans + 1 + droppers + 8)
         masses = 2 * droppers + 2 * (self.n_spans + 1)
-        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": masses, "joints": 0, "wear_knots": 0,
-                "modes": modes, "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes,
-                "section_dofs": dofs, "section_supports": self.n_spans + 1, "sections": 1, "dense_modes": True,
-                "fixed_rows": droppers}
+        return CatenarySize.one_part(dofs=dofs, supports=self.n_spans + 1, point_masses=masses, modes=modes,
+                                     dense_modes=True, fixed_rows=droppers)
 
     def problems(self) -> list[tuple[str, str]]:
         """Geometry that the schema's types cannot check: (key below catenary, reason) pairs."""

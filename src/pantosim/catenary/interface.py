@@ -154,6 +154,36 @@ class Catenary(Protocol):
         """Quantities for reports and metadata (type, length, spans, ...), JSON-ready."""
 
 
+@dataclass(frozen=True)
+class CatenarySize:
+    """What a catenary's model will hold, known before it is built: counts of DOFs, supports,
+    lumped masses, joints, random-wear knots and fixed rows, and an over-estimate of its modes
+    below a cut-off. Over a line of sections: the sums, under ``distinct_*`` those of its
+    distinct bars only (the modal solver's memory), under ``section_*`` the most of any one bar
+    (``one_part`` makes them a single part's own)."""
+
+    dofs: int
+    supports: int
+    point_masses: int
+    modes: int
+    distinct_modes: int
+    distinct_dofs: int
+    section_modes: int
+    section_dofs: int
+    section_supports: int
+    sections: int = 1
+    joints: int = 0
+    wear_knots: int = 0
+    fixed_rows: int = 0  # the structure's unilateral rows (droppers)
+    dense_modes: bool = False  # its modes to a cut-off come from one dense eigensolution
+
+    @classmethod
+    def one_part(cls, *, dofs: int, supports: int, point_masses: int, modes: int, **extra) -> CatenarySize:
+        """The size of a catenary of one mechanical part: its distinct and section counts are its own."""
+        return cls(dofs=dofs, supports=supports, point_masses=point_masses, modes=modes, distinct_modes=modes,
+                   distinct_dofs=dofs, section_modes=modes, section_dofs=dofs, section_supports=supports, **extra)
+
+
 @runtime_checkable
 class CatenaryParams(Protocol):
     """What every catenary type's case section (its schema) provides, before a model is built.
@@ -178,8 +208,8 @@ class CatenaryParams(Protocol):
     def problems(self) -> list[tuple[str, str]]:
         """What its keys' types cannot check: (key below catenary, reason) pairs."""
 
-    def size(self, cutoff_hz: float) -> dict[str, int]:
-        """What the model will hold, known before it is built (DOFs, supports, modes, ...)."""
+    def size(self, cutoff_hz: float) -> CatenarySize:
+        """What the model will hold, known before it is built."""
 
     def element_lengths(self) -> dict[str, float]:
         """Every element-length key (below catenary) with its value."""

@@ -27,6 +27,7 @@ from pydantic import Field
 from .._schema import Count, NonNegativeFloat, PositiveFloat, StrictModel, Zone, capped
 from ._common import Wear, length_problems, random_wear_problems
 from .flexible import FlexibleCatenary, FlexibleCatenaryModel, Layout, assemble, flexible_span
+from .interface import CatenarySize
 from .rigid import RigidCatenary, Suspension
 
 FLEXIBLE_ZONE, BAR_ZONE = 0, 1  # Rayleigh pairs: the flexible side's, the rail's (also the transition's)
@@ -226,20 +227,19 @@ class PortalCatenary(StrictModel):
             x += length
         return found
 
-    def size(self, cutoff_hz: float) -> dict[str, int]:
+    def size(self, cutoff_hz: float) -> CatenarySize:
         """The flexible side's size, plus the bar's (transition and rail) DOFs and modes."""
-        size = dict(self.flexible.size(cutoff_hz))
+        size = self.flexible.size(cutoff_hz)
         # unvalidated: the rail's keys are validated as RigidSide, and a sound but huge line must
         # reach the budget (its length may be beyond what a RigidCatenary accepts)
         bar = RigidCatenary.model_construct(type="rigid", span=self.rigid.span, n_spans=self.rigid.n_spans,
                             bending_stiffness=self.rigid.bending_stiffness, mass_per_length=self.rigid.mass_per_length,
                             element_length=self.rigid.element_length, suspension=self.rigid.suspension).size(cutoff_hz)
         transition = 2 * capped(math.ceil(self.transition.length / self.transition.element_length)) + 8
-        for key in ("dofs", "modes", "distinct_modes", "distinct_dofs", "section_modes", "section_dofs"):
-            size[key] += bar[key] + transition
-        size["supports"] += bar["supports"] + self.transition.suspensions
-        size["section_supports"] = size["supports"]
-        return size
+        grown = {key: getattr(size, key) + getattr(bar, key) + transition
+                 for key in ("dofs", "modes", "distinct_modes", "distinct_dofs", "section_modes", "section_dofs")}
+        supports = size.supports + bar.supports + self.transition.suspensions
+        return replace(size, **grown, supports=supports, section_supports=supports)
 
     def problems(self) -> list[tuple[str, str]]:
         found = [(f"flexible.{key}", reason) for key, reason in self.flexible.problems()]

@@ -39,7 +39,7 @@ from ..irregularity import end_ramp, wear_profile
 from . import beam
 from ._common import Wear, length_problems, within_a_wire
 from ._mesh import as_tracks, hermite_locate, hermite_points
-from .interface import FixedRows, OnePart, OutsideStructure
+from .interface import CatenarySize, FixedRows, OnePart, OutsideStructure
 
 
 @dataclass(frozen=True, eq=False)
@@ -536,23 +536,27 @@ class RigidCatenary(_BarKeys):
                                       end=min(start + bar.length, start + x + reach)))
         return found
 
-    def size(self, cutoff_hz: float) -> dict[str, int]:
+    def size(self, cutoff_hz: float) -> CatenarySize:
         """What the model will hold, known before it is built: DOFs, supports, lumped masses
         and (an over-estimate of) the modes below ``cutoff_hz``: the bar's bending modes up to
-        wavenumber (ω²ρA/EI)^¼, plus one per suspension. Over sections: the sums, and under
-        ``distinct_modes`` the modes of the distinct bars only (the modal solver's memory),
-        under ``section_modes`` (``_dofs``, ``_supports``) the most of any one bar."""
+        wavenumber (ω²ρA/EI)^¼, plus one per suspension. Over sections: the sums, and the
+        distinct bars' and the largest bar's (``CatenarySize``)."""
         if self.sections is not None:
             sizes = [bar.size(cutoff_hz) for bar in self.bars()]
-            total = {key: sum(size[key] for size in sizes) for key in sizes[0]}
             distinct = {bar.model_dump_json(exclude=HEIGHT_KEYS): size for bar, size in zip(self.bars(), sizes)}
-            total["distinct_modes"] = sum(size["modes"] for size in distinct.values())
-            total["distinct_dofs"] = sum(size["dofs"] for size in distinct.values())
-            for key in ("modes", "dofs", "supports"):
-                total[f"section_{key}"] = max(size[key] for size in sizes)
-            total["sections"] = len(sizes)
-            return total
+
+            def total(name):
+                return sum(getattr(size, name) for size in sizes)
+
+            return CatenarySize(
+                dofs=total("dofs"), supports=total("supports"), point_masses=total("point_masses"),
+                modes=total("modes"), joints=total("joints"), wear_knots=total("wear_knots"),
+                distinct_modes=sum(size.modes for size in distinct.values()),
+                distinct_dofs=sum(size.dofs for size in distinct.values()),
+                section_modes=max(size.modes for size in sizes), section_dofs=max(size.dofs for size in sizes),
+                section_supports=max(size.supports for size in sizes), sections=len(sizes))
         per_span = max(1, capped(math.ceil(min(self.span / self.element_length - 1e-9, 1e18))))
+
         def count(series):
             return sum(1 if item.every is None else capped(max(self.length - item.offset, 0.0) / item.every) + 1
                        for item in series)
@@ -562,10 +566,8 @@ class RigidCatenary(_BarKeys):
         wavenumber = (2 * math.pi * cutoff_hz) ** 0.5 * (self.mass_per_length / self.bending_stiffness) ** 0.25
         dofs = 2 * (per_span * self.n_spans + 1)
         modes = min(dofs, capped(1.2 * self.length * wavenumber / math.pi) + self.n_spans + 1 + 8)
-        return {"dofs": dofs, "supports": self.n_spans + 1, "point_masses": count(self.point_masses),
-                "joints": count(self.joints), "wear_knots": knots, "modes": modes,
-                "distinct_modes": modes, "distinct_dofs": dofs, "section_modes": modes, "section_dofs": dofs,
-                "section_supports": self.n_spans + 1, "sections": 1}
+        return CatenarySize.one_part(dofs=dofs, supports=self.n_spans + 1, point_masses=count(self.point_masses),
+                                     modes=modes, joints=count(self.joints), wear_knots=knots)
 
     @property
     def uplift_limit(self) -> float:
