@@ -91,7 +91,7 @@ def footprint(case, solver: str | None = None) -> Footprint:
     size = case.catenary.size(case.run.mode_cutoff_hz)
     steps = steps_until(case_trajectory(case), case.travel[1], case.run.dt)
     n, probes = size.dofs, len(case.run.probes)
-    lumped = [p for p in case.pantographs if p.model == "lumped"]
+    lumped = [p for p in case.pantographs if p.lumped]
     rows = sum(len(p.strips) for p in lumped) * (2 if size.sections > 1 else 1)  # a row per strip and bar slot
     rows += size.fixed_rows  # and the structure's (droppers)
     forces = len(case.pantographs) - len(lumped)
@@ -259,7 +259,7 @@ def sanity(case, solver: str | None = None) -> tuple[list[tuple[str, str]], list
         # a warning only: a slow or quasi-static run need not excite its highest modes
         resolve(run.mode_cutoff_hz, "run.dt", "the highest mode kept (run.mode_cutoff_hz)", may_refuse=False)
     heads = {p.name: math.sqrt(case.contact.stiffness / p.masses[0]) / (2 * math.pi)
-             for p in case.pantographs if p.model == "lumped"}
+             for p in case.pantographs if p.lumped}
     if heads:
         name = max(heads, key=heads.get)  # the head with the highest contact frequency
         contact_hz = heads[name]

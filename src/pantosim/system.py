@@ -161,8 +161,8 @@ class System:
 def build_system(case: Case) -> System:
     """Assemble the time-independent parts of ``case``."""
     catenary = build_catenary(case.catenary)
-    lumped = [p for p in case.pantographs if p.model == "lumped"]
-    moving = [p for p in case.pantographs if p.model == "force"]
+    lumped = [p for p in case.pantographs if p.lumped]
+    moving = [p for p in case.pantographs if not p.lumped]
     blocks_m, blocks_c, blocks_k, lowest = [], [], [], []
     strips = []  # (name, owner, collector DOF, offset, stiffness) of every collector strip
     d = 0

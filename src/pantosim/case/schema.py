@@ -89,10 +89,16 @@ class Pantograph(StrictModel):
     preset: str | None = None
     citation: str | None = None
 
+    @property
+    def lumped(self) -> bool:
+        """Whether it is a chain of masses on the contact (else a moving constant force): the
+        one place that reads ``model``."""
+        return self.model == "lumped"
+
     @model_validator(mode="after")
     def _chain_is_complete(self) -> Pantograph:
         chain = {"masses": self.masses, "stiffnesses": self.stiffnesses, "dampings": self.dampings}
-        if self.model == "force":
+        if not self.lumped:
             given = [k for k, v in chain.items() if v is not None]
             if self.base_motion is not None:
                 given.append("base_motion")
@@ -204,8 +210,8 @@ class Case(StrictModel):
     @property
     def train_extent(self) -> tuple[float, float]:
         """The rearmost and foremost contact points relative to the leading point, m."""
-        behind = [p.offset + (min(p.strips) if p.model == "lumped" else 0.0) for p in self.pantographs]
-        ahead = [p.offset + (max(p.strips) if p.model == "lumped" else 0.0) for p in self.pantographs]
+        behind = [p.offset + (min(p.strips) if p.lumped else 0.0) for p in self.pantographs]
+        ahead = [p.offset + (max(p.strips) if p.lumped else 0.0) for p in self.pantographs]
         return min(behind), max(ahead)
 
     @property
