@@ -14,6 +14,7 @@ from ._version import __version__
 from .case import load_case
 from .errors import CaseError, SimulationDiverged
 from .plan import SOLVER_CHOICES
+from .statistics import STAT_KEYS
 
 EXIT_OUTPUT = 1  # the outputs could not be written (disk full, read-only)
 EXIT_INPUT = 2
@@ -108,10 +109,12 @@ def _with_progress(job, quiet: bool):
         return job(progress)
 
 
+STAT_WIDTHS = (9, 9, 10, 10, 9, 9, 8)  # the table's column of each of STAT_KEYS, in its order
+
+
 def _stat_cells(stats: dict) -> str:
     """One pantograph's statistics as the table's columns (— where there are none yet)."""
-    cells = [(stats[key], width) for key, width in (("mean", 9), ("std", 9), ("stat_max", 10), ("stat_min", 10),
-                                                    ("max", 9), ("min", 9), ("contact_loss_pct", 8))]
+    cells = [(stats[key], width) for key, width in zip(STAT_KEYS, STAT_WIDTHS)]
     return "".join("—".rjust(w) if v is None else f"{v:>{w}.2f}" for v, w in cells)
 
 

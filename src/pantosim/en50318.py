@@ -12,8 +12,9 @@ from importlib import resources
 
 from .case import case_from_dict
 from .errors import CaseError
+from .statistics import STAT_KEYS
 
-QUANTITIES = ("mean", "std", "stat_max", "stat_min", "max", "min", "support_uplift_max", "contact_loss_pct")
+QUANTITIES = (*STAT_KEYS[:-1], "support_uplift_max", STAT_KEYS[-1])  # the standard's rows, in its table's order
 LABELS = {"mean": ("mean contact force Fm", "N"), "std": ("standard deviation σ", "N"),
           "stat_max": ("statistical max Fm + 3σ", "N"), "stat_min": ("statistical min Fm − 3σ", "N"),
           "max": ("actual max", "N"), "min": ("actual min", "N"),
