@@ -245,23 +245,17 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     geometry and loads are row i of the chunk arrays; ``out`` is a ``history.ChunkOutputs``).
     Returns −1, or the index i at which the run diverged (non-finite or runaway values, or an
     active set that did not settle)."""
-    phi, inv_s, omega2, cmod, band = modes.phi, modes.inv_s, modes.omega2, modes.cmod, modes.band
-    inv_sp, tq, tv, ta = chain.inv_sp, chain.tq, chain.tv, chain.ta
-    collector, stiffness, rdofs, rweights = rows.collector, rows.stiffness, rows.dofs, rows.weights
-    surface, rself, mode_lo, mode_hi = rows.surface, rows.self_residual, rows.mode_lo, rows.mode_hi
-    fdofs, fweights, fvalues, fsurface = loads.dofs, loads.weights, loads.values, loads.surface
-    panto_load, panto_response, force_hi = loads.pantograph, loads.pantograph_response, loads.mode_hi
-    probe_rows_t, probe_lo, probe_hi = fixed.probe_rows_t, fixed.probe_lo, fixed.probe_hi
-    support_rows_t, support_lo, support_hi = fixed.support_rows_t, fixed.support_lo, fixed.support_hi
-    probe_res, support_res = fixed.probe_residual, fixed.support_residual
-    structure_shapes, structure_h, structure_cross = structure.shapes, structure.h, structure.cross
-    eta, deta, ddeta, q, dq, ddq = state.eta, state.deta, state.ddeta, state.q, state.dq, state.ddq
-    fprev, qload_prev, active, support_max = state.fprev, state.qload_prev, state.active, state.support_max
-    o_gap, o_collector, o_fwire, o_probe = out.gap, out.collector, out.force_wire, out.probe
+    phi, inv_s, omega2, cmod, band = modes
+    inv_sp, tq, tv, ta = chain
+    collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
+    fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_hi = loads
+    probe_rows_t, probe_lo, probe_hi, probe_res, support_rows_t, support_lo, support_hi, support_res = fixed
+    structure_shapes, structure_h, structure_cross = structure
+    eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
+    o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
      batch, batch_residual, probe_batch) = work
-    dt, alpha, beta, gamma, a0 = coef.dt, coef.alpha, coef.beta, coef.gamma, coef.a0
-    weight, every = coef.weight, coef.support_every
+    dt, alpha, beta, gamma, a0, _, weight, every = coef
 
     n = o_gap.shape[0]
     m = eta.shape[0]
@@ -460,8 +454,7 @@ def _residual_point(band, pdofs, pweights, i, point, rdofs, rweights, force, fva
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free):
     """Newmark predictor of the modes and their response without contact or moving forces."""
-    dt, alpha, beta, gamma = coef.dt, coef.alpha, coef.beta, coef.gamma
-    a0, a1, weight = coef.a0, coef.a1, coef.weight
+    dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     for j in range(eta.shape[0]):
         up = eta[j] + dt * deta[j] + dt * dt * (0.5 - beta) * ddeta[j]
         vp = deta[j] + (1.0 - gamma) * dt * ddeta[j]
@@ -480,8 +473,7 @@ def _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upre
     take it as the step's result (Newmark update of velocity and acceleration), then predict
     the next step as ``_predict`` does. Velocities and accelerations are stored only if
     ``keep`` (HHT, or the call's last step): the prediction alone carries them on."""
-    dt, alpha, beta, gamma = coef.dt, coef.alpha, coef.beta, coef.gamma
-    a0, a1, weight = coef.a0, coef.a1, coef.weight
+    dt, alpha, beta, gamma, a0, a1, weight = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_u, c_v = dt * dt * (0.5 - beta), (1.0 - gamma) * dt
     for j in range(eta.shape[0]):  # alpha and keep are loop-invariant: LLVM unswitches the branches
         new = free[j] - inv_s[j] * (c0 * shapes[0, j] + c1 * shapes[row1, j])
