@@ -1,6 +1,7 @@
 """A case's problems as (key, reason) pairs: the schema's errors said plainly (an unknown key
-with its nearest valid one, list entries by name), and the checks across keys that the types
-cannot make: the train against the line, the window, zones, probes, the budget."""
+with its nearest valid one, list entries by name), then the checks across keys that the types
+cannot make (the train against the line, the window, zones, probes), then for a sound case its
+budget and its numerical sanity, reported together."""
 
 from __future__ import annotations
 
