@@ -43,7 +43,7 @@ def test_a_failed_save_leaves_the_previous_run_whole(tmp_case, tmp_path, monkeyp
     path, out = tmp_case(VALID), tmp_path / "out"
     assert invoke("run", path, "--out", out, "--quiet").exit_code == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert set(before) == {"result.nc", "summary.json", "timeseries.csv", ".pantosim.json"}
+    assert set(before) == {"result.nc", "summary.json", "timeseries.csv", "forces.png", ".pantosim.json"}
 
     def fail(self, target):
         raise OSError(errno.EIO, "injected write failure")
@@ -63,7 +63,7 @@ def test_a_new_run_replaces_every_file_and_dead_writers_leftovers_go(tmp_case, t
     write_marker(stale, "staging")
     assert invoke("run", path, "--out", out, "--quiet", "--set", "run.speed_kmh=60").exit_code == 0
     assert not stale.exists()
-    assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv", ".pantosim.json"}
+    assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv", "forces.png", ".pantosim.json"}
     assert json.loads((out / "summary.json").read_text())["run"]["speed_kmh"] == 60
 
 

@@ -69,3 +69,17 @@ def test_every_output_setting_runs_through_a_study(tmp_path, setting):
     assert (out / "report.html").exists()
     again = invoke("study", study, "--out", out, "--quiet")  # a resume finds both finished and intact
     assert again.exit_code == 0 and "(2 from an earlier run)" in again.output, again.output
+
+
+def test_a_run_writes_its_picture_listed_and_checked_with_its_files(tmp_case, tmp_path):
+    path, out = tmp_case(VALID), tmp_path / "out"
+    assert invoke("run", path, "--out", out, "--quiet").exit_code == 0
+    picture = out / "forces.png"
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and picture.stat().st_size > 10_000
+    summary = json.loads((out / "summary.json").read_text())
+    assert "forces.png" in summary["files"]
+    picture.write_bytes(b"not the picture")  # damaged: the run folder no longer checks out
+    assert invoke("summary", out).exit_code == 2
+    thin = tmp_case(VALID + _toml({"variables": ["contact_force"]}), name="thin.toml")
+    assert invoke("run", thin, "--out", tmp_path / "thin", "--quiet").exit_code == 0
+    assert not (tmp_path / "thin" / "forces.png").exists()  # what it draws was not kept

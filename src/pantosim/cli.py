@@ -84,7 +84,9 @@ def run(case_file, out_dir, overrides, solver, quiet):
         raise err.located(str(case_file)) from None
     for warning in result.summary["warnings"]:
         click.echo(f"warning: {case_file}: {warning}", err=True)
-    result.save(out_dir)
+    from .plots import run_picture
+
+    result.save(out_dir, picture=run_picture)
     click.echo(format_summary(result.summary))
     click.echo(f"results written to {out_dir}/")
 

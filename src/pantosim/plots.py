@@ -188,6 +188,34 @@ def span_curves(case, out_dir: Path) -> dict[str, Path]:
 FIGURES = {"span_curves": ("Analytical span curves (eqs. 7 and 8)", span_curves)}
 
 
+def run_picture(result, path: Path) -> None:
+    """The picture of a run (``pantosim run`` writes it as forces.png): each pantograph's
+    filtered contact force over its contact point's x, the analysis window and the line's
+    zones shaded, the supports marked along the bottom, with the mean force of each in the
+    legend. Written as PNG at ``path`` (the run's staging folder: it is swapped in whole)."""
+    ds, summary = result.dataset, result.summary
+    x0, x1 = summary["run"]["window_m"]
+    fig, ax = plt.subplots(figsize=(10, 3.6), layout="constrained")
+    for stats in summary["pantographs"]:
+        name = stats["name"]
+        x = ds.position.sel(pantograph=name).values
+        mean = "" if stats["mean"] is None else f" (Fm {stats['mean']:.1f} N, σ {stats['std']:.1f} N)"
+        ax.plot(x, ds.contact_force_filtered.sel(pantograph=name).values, lw=0.7, label=f"{name}{mean}")
+    ax.axvspan(x0, x1, color="C0", alpha=0.06, lw=0, label="analysis window")
+    for k, zone in enumerate(summary.get("zones", [])):
+        ax.axvspan(zone["start"], zone["end"], color="C2", alpha=0.18, lw=0, label="zones" if k == 0 else None)
+    supports = ds.support.values
+    ax.plot(supports, np.zeros(len(supports)), "k|", ms=8, label="supports")
+    ax.set_xlabel("contact point x (m)")
+    ax.set_ylabel("contact force, filtered (N)")
+    ax.set_ylim(bottom=0)
+    ax.set_title(summary.get("title") or "contact force along the line", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+    plt.close(fig)
+
+
 def line_forces(dataset: xr.Dataset, zones: list[dict], window: tuple[float, float], out_dir: Path) -> dict[str, Path]:
     """A run along a line of sections: the filtered contact force of each pantograph over x in
     the analysis window, with the line's zones shaded (overlaps) or marked (joints and others)."""

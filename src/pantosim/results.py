@@ -86,19 +86,23 @@ class Result:
     def keeps_histories(self) -> bool:
         return self._dataset is not None and self.summary.get("output", {}).get("histories", "full") != "none"
 
-    def save(self, out_dir: str | Path, *, csv: bool = True) -> dict[str, Path]:
+    def save(self, out_dir: str | Path, *, csv: bool = True,
+             picture: Callable[[Result, Path], None] | None = None) -> dict[str, Path]:
         """Write the run's files into ``out_dir`` as one set: result.nc and timeseries.csv (if
         histories are kept) and summary.json, staged beside it and swapped in whole, so the
-        folder always holds one complete run, the old or the new."""
+        folder always holds one complete run, the old or the new. ``picture(result, path)``,
+        if given and the run kept what it draws, adds PICTURE (``plots.run_picture``)."""
         out = Path(out_dir)
         check_replaceable(out)
         with folder_atomically(out) as staging:
-            names = self.write_files(staging, csv=csv)
+            names = self.write_files(staging, csv=csv, picture=picture)
         return {kind: out / name for kind, name in names.items()}
 
-    def write_files(self, folder: Path, *, csv: bool = True, extra: dict[str, str] | None = None) -> dict[str, str]:
+    def write_files(self, folder: Path, *, csv: bool = True, extra: dict[str, str] | None = None,
+                    picture: Callable[[Result, Path], None] | None = None) -> dict[str, str]:
         """Write the files into ``folder`` (no staging of its own) and record their SHA-256 in
-        summary.json, written last. ``extra`` adds text files (name: content)."""
+        summary.json, written last. ``extra`` adds text files (name: content), ``picture`` the
+        run's figure (see ``save``)."""
         names = {}
         if self.keeps_histories:
             names["netcdf"] = "result.nc"
@@ -106,6 +110,9 @@ class Result:
             if csv:
                 names["csv"] = "timeseries.csv"
                 self.to_csv(folder / "timeseries.csv")
+            if picture is not None and all(name in self.dataset for name in PICTURED):
+                names["picture"] = PICTURE
+                picture(self, folder / PICTURE)
         for name, text in (extra or {}).items():
             (folder / name).write_text(text, encoding="utf-8")
         self.summary["files"] = {name: sha256(folder / name) for name in names.values()}
@@ -276,7 +283,9 @@ def _force_by_section(system: System, train_x: np.ndarray, row_force: np.ndarray
     return out
 
 
-RUN_FILES = {"result.nc", "summary.json", "timeseries.csv", MARKER}
+PICTURE = "forces.png"  # the picture of a run: its contact forces along the line
+PICTURED = ("position", "contact_force_filtered")  # what it draws, which output.variables may leave out
+RUN_FILES = {"result.nc", "summary.json", "timeseries.csv", PICTURE, MARKER}
 
 
 def check_replaceable(out: Path) -> None:
