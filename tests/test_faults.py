@@ -63,7 +63,8 @@ def test_a_new_run_replaces_every_file_and_dead_writers_leftovers_go(tmp_case, t
     write_marker(stale, "staging")
     assert invoke("run", path, "--out", out, "--quiet", "--set", "run.speed_kmh=60").exit_code == 0
     assert not stale.exists()
-    assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv", "forces.png", ".pantosim.json"}
+    assert {p.name for p in out.iterdir()} == {"result.nc", "summary.json", "timeseries.csv", "forces.png",
+                                               ".pantosim.json"}
     assert json.loads((out / "summary.json").read_text())["run"]["speed_kmh"] == 60
 
 
