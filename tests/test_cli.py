@@ -67,7 +67,7 @@ def test_set_overrides_a_key(tmp_case, tmp_path):
 def test_modes_json(tmp_case):
     result = invoke("modes", tmp_case(VALID), "--count", "3", "--json")
     assert result.exit_code == 0, result.output
-    freqs = json.loads(result.output)["frequencies_hz"]
+    freqs = json.loads(result.stdout)["frequencies_hz"]
     assert len(freqs) == 3 and freqs == sorted(freqs) and freqs[0] > 0
 
 
@@ -192,3 +192,16 @@ def test_zones_show_in_the_table_and_the_summary(tmp_case, tmp_path):
     zones = json.loads((out / "summary.json").read_text())["zones"]
     assert [z["name"] for z in zones] == ["second span"]
     assert {p["name"] for p in zones[0]["pantographs"]} == {"leading", "trailing"}
+
+
+def test_a_cold_eigensolution_is_announced_not_silent(tmp_case, monkeypatch):
+    monkeypatch.setenv("PANTOSIM_CACHE", "off")
+    from pantosim import cache
+
+    monkeypatch.setattr(cache, "_MEMORY", {})
+    path = tmp_case(replace("n_spans = 4", "n_spans = 40"))  # 1 602 DOFs: past the dense limit
+    result = invoke("modes", path, "--count", "3")
+    assert result.exit_code == 0, result.output
+    assert "note: computing 3 modes of a model of 1602 DOFs ..." in result.stderr
+    assert "note: 3 modes in" in result.stderr
+    assert "   1 " in result.stdout  # the frequencies themselves stay on stdout

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow
 def validated():
     """``pantosim validate en50318 --json``: its exit code and cases."""
     result = CliRunner().invoke(main, ["validate", "en50318", "--json"])
-    return result.exit_code, json.loads(result.output)["cases"]
+    return result.exit_code, json.loads(result.stdout)["cases"]
 
 
 def test_validate_en50318_passes_every_row(validated):

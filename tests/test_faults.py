@@ -118,7 +118,7 @@ def test_open_result_and_summary_command(tmp_case, tmp_path):
     assert open_result(out / "result.nc").summary["pantographs"] == saved["pantographs"]
     printed = invoke("summary", out)
     assert printed.exit_code == 0 and "leading" in printed.output and "trailing" in printed.output
-    as_json = json.loads(invoke("summary", out, "--json").output)
+    as_json = json.loads(invoke("summary", out, "--json").stdout)
     assert as_json["pantographs"] == saved["pantographs"]
 
 
@@ -280,7 +280,7 @@ def test_histories_none_study_and_summary_of_a_study_folder(tmp_path):
     result = invoke("study", path, "--out", out, "--quiet", "--workers", "2")
     assert result.exit_code == 0, result.output
     assert not list((out / "cases").glob("*/result.nc"))
-    rows = json.loads(invoke("summary", out, "--json").output)
+    rows = json.loads(invoke("summary", out, "--json").stdout)
     assert len(rows) == 6 and {r["pantograph"] for r in rows} == {"leading", "trailing"}
     assert sorted({r["run.speed_kmh"] for r in rows}) == [40, 60, 80]
     assert invoke("summary", out).exit_code == 0

@@ -230,7 +230,7 @@ def test_the_command_line_takes_a_flexible_case(tmp_path):
     assert span.exit_code == 0 and "121.72 m/s = 438.2 km/h" in span.output
     assert "α = (c − v)/(c + v) = 0.187" in span.output
     modes = runner.invoke(main, ["modes", str(good), "--count", "3", "--json"])
-    first = json.loads(modes.output)["frequencies_hz"][0]
+    first = json.loads(modes.stdout)["frequencies_hz"][0]
     # the lowest mode: both wires swinging together over the whole 600 m, about c/2L (0.1 Hz) stiffened
     # by the steady arms and messenger supports to below 1 Hz
     assert modes.exit_code == 0 and 0.1 < first < 1.0

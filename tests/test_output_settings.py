@@ -39,7 +39,7 @@ def test_every_output_setting_runs_saves_and_reopens_from_the_command_line(tmp_c
     assert f"results written to {out}/" in result.output
     reopened = invoke("summary", out, "--json")
     assert reopened.exit_code == 0, reopened.output
-    assert len(json.loads(reopened.output)["pantographs"]) == 2
+    assert len(json.loads(reopened.stdout)["pantographs"]) == 2
     if setting.get("histories") == "none":
         assert not (out / "result.nc").exists() and not (out / "timeseries.csv").exists()
         return

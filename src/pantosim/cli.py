@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import signal
 import sys
 from pathlib import Path
@@ -26,6 +27,7 @@ class _Group(click.Group):
     """Turns the errors users cause into one clear line and an exit code, no traceback."""
 
     def invoke(self, ctx):
+        _show_progress_notes()
         previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated run stops as Ctrl-C stops it
         try:
             return super().invoke(ctx)
@@ -48,6 +50,20 @@ class _Group(click.Group):
 
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
+
+
+class _Notes(logging.Handler):
+    """The engine's INFO lines (a cold eigensolution, say) on the current stderr as ``note: ...``."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        click.echo(f"note: {record.getMessage()}", err=True)
+
+
+def _show_progress_notes() -> None:
+    engine = logging.getLogger("pantosim")
+    if not any(isinstance(handler, _Notes) for handler in engine.handlers):
+        engine.addHandler(_Notes())
+        engine.setLevel(logging.INFO)
 
 
 @click.group(cls=_Group)
