@@ -90,7 +90,7 @@ def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | 
     data = copy.deepcopy(raw)
     _name_pantographs(data)  # first, so that overrides may address pantographs by name
     for key, value in parsed.items():
-        _setdotted(data, key, value)
+        _set_dotted(data, key, value)
     _name_pantographs(data)  # again, for pantographs that the overrides brought in
     data = _resolve_presets(data)
     try:
@@ -127,7 +127,7 @@ def parse_value(text: str) -> Any:
         raise CaseError(f"the value nests arrays or tables more than {MAX_DEPTH} levels deep", key="--set") from None
 
 
-def _setdotted(data: dict, key: str, value: Any) -> None:
+def _set_dotted(data: dict, key: str, value: Any) -> None:
     parts = key.split(".")
     node: Any = data
     for i, part in enumerate(parts):
