@@ -348,3 +348,16 @@ def test_ramps_longer_than_the_line_are_refused():
     with pytest.raises(CaseError, match="longer together than the line"):
         make_case(line(n_spans=2, end_ramps={"length": 9.0, "rise": 0.02}), two_pantographs()[:1],
                   {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 0})
+
+
+def test_a_result_says_whether_the_run_reached_its_end_and_cites_its_presets():
+    case = make_case(line(), two_pantographs(), {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1})
+    whole = simulate(case)
+    assert whole.success and whole.status == 0 and whole.message.startswith("the run reached its end")
+    assert whole.nsteps == len(whole.dataset.time) == whole.summary["run"]["steps"]
+    part = Simulator(case)
+    part.advance(steps=25)
+    early = part.result()
+    assert not early.success and early.status == 1 and early.nsteps == 26 and "before its end" in early.message
+    cited = {f"pantographs.{p.name}": p.citation for p in case.pantographs if p.citation}
+    assert cited and whole.summary["citations"] == cited

@@ -64,11 +64,35 @@ DESCRIPTIONS = {
 
 
 class Result:
-    """A finished run: ``dataset`` (xarray) and ``summary`` (the dict of summary.json).
+    """A run: ``dataset`` (xarray) and ``summary`` (the dict of summary.json), and in the manner
+    of scipy's results ``success``, ``status``, ``message`` and ``nsteps``.
 
     The Dataset is built when first asked for (a study that keeps only statistics never
     pays for it); give either a Dataset or a function that builds one, or None for a run
     saved without histories."""
+
+    @property
+    def status(self) -> int:
+        """0: the run reached its end (run.end); 1: it was taken before (``Simulator.result``
+        part-way). A run that diverged or was refused raises instead and has no Result."""
+        return 0 if self.summary["run"].get("complete", True) else 1
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    @property
+    def nsteps(self) -> int:
+        """The steps run, step 0 (the static start) included."""
+        return int(self.summary["run"]["steps"])
+
+    @property
+    def message(self) -> str:
+        """What happened, in one line."""
+        run = self.summary["run"]
+        done = (f"{run['steps']} steps of {run['dt']:g} s ({run['simulated_time_s']:.3f} s simulated, "
+                f"{run['wall_time_s']:.2f} s wall, {run['solver']} solver)")
+        return f"the run reached its end: {done}" if self.success else f"a part of the run, before its end: {done}"
 
     def __init__(self, dataset: xr.Dataset | Callable[[], xr.Dataset] | None, summary: dict):
         self._dataset = dataset
@@ -205,6 +229,8 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         "zones": zones,
         "run": run,
         "units": {"force": "N", "length": "m", "time": "s", "speed": "km/h"},
+        # the sources of the presets used, by the key they fill
+        "citations": {f"pantographs.{p.name}": p.citation for p in case.pantographs if p.citation},
     }
 
     def build_dataset():

@@ -248,7 +248,7 @@ class Simulator:
     # ------------------------------------------------------------------ results
     def result(self):
         """The Result of every step run so far."""
-        info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall}
+        info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall, "complete": self.done}
         result = make_result(self.system, self._history, self._stepper.support_max, solver=self.solver_name,
                              wall_time=self._wall, extra_run=info)
         result.summary["warnings"] = list(self.warnings)
