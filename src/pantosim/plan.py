@@ -26,6 +26,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from .catenary import TYPES
 from .modes import BAND_ENTRIES, DENSE_CUTOFF_LIMIT, DENSE_LIMIT
 from .span import WAVE_SPEED_SHARE
 from .train import case_trajectory, steps_until
@@ -306,8 +307,6 @@ def _wave_speed_problems(catenary, speed_kmh: float, warn: list) -> list[tuple[s
     """A catenary of wires run near or above its contact wire's wave speed √(T/ρA): warned
     beyond 70 % of it (EN 50119), refused at or above it, where a moving load on a taut
     string resonates and the linear model's response means nothing."""
-    from .catenary import TYPES
-
     kind = TYPES[catenary.type]
     wires = kind.part(catenary, kind.wires)
     if wires is None:

@@ -22,11 +22,14 @@ import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import Field, TypeAdapter, ValidationError
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
-from .case import MAX_BASE_DISPLACEMENT, MAX_SPEED_KMH, MIN_SPEED_KMH, Case
+from .case import Case, FiniteFloat, Speed
+from .case.schema import CarBodyHeight
 from .errors import CaseError, SimulationDiverged
 from .integrators import from_case
 from .plan import (
@@ -60,16 +63,19 @@ class SimulatorState:
 
 
 MAX_BASE_VELOCITY = 50.0  # m/s vertical: far beyond any car body's motion
+# driven inputs take what a case file would, validated by the case's own types
+_NUMBER = TypeAdapter(FiniteFloat)
+_SPEED_KMH = TypeAdapter(Speed)
+_CAR_BODY = TypeAdapter(CarBodyHeight)
+_CAR_BODY_VELOCITY = TypeAdapter(Annotated[FiniteFloat, Field(ge=-MAX_BASE_VELOCITY, le=MAX_BASE_VELOCITY)])
 
 
-def _real(value, what: str, unit: str) -> float:
-    """``value`` as a float if it is a real, finite number (not a bool or a string)."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise TypeError(f"{what} must be a number in {unit}, got {value!r}")
-    value = float(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{what} must be finite, got {value!r} {unit}")
-    return value
+def _valid(adapter: TypeAdapter, value, what: str) -> float:
+    """``value`` as the case's schema would take it, or ValueError saying why not."""
+    try:
+        return float(adapter.validate_python(value))
+    except ValidationError as err:
+        raise ValueError(f"{what}: {err.errors()[0]['msg'].removeprefix('Value error, ')} (got {value!r})") from None
 
 
 MAX_STATIC_RANGE = 2.0  # m: the heights of a contact line at rest stay within this of each other
@@ -161,12 +167,9 @@ class Simulator:
     # ------------------------------------------------------------------ inputs
     def set_speed(self, speed: float) -> None:
         """Run on at a constant ``speed`` (m/s) from the current step (overrides any profile),
-        within the limits a case's speed has (MIN_SPEED_KMH to MAX_SPEED_KMH) and the step budget."""
-        speed = _real(speed, "speed", "m/s")
-        low, high = MIN_SPEED_KMH / 3.6, MAX_SPEED_KMH / 3.6
-        if not low <= speed <= high:
-            raise ValueError(f"speed must lie in [{low:.3g}, {high:.4g}] m/s ({MIN_SPEED_KMH:g} to {MAX_SPEED_KMH:g} "
-                             f"km/h), got {speed!r} m/s")
+        within the limits a case's speed has (``Speed``) and the step budget."""
+        speed = _valid(_NUMBER, speed, "speed (m/s)")
+        _valid(_SPEED_KMH, 3.6 * speed, "speed, in km/h")
         trajectory = Trajectory.constant(self.position, speed, start_time=self.time)
         n_steps = max(self._step + 1, steps_until(trajectory, self.case.travel[1], self.system.dt))
         max_steps = limits()[0]
@@ -183,11 +186,8 @@ class Simulator:
         names = [p.name for p in self.system.lumped]
         if not isinstance(pantograph, str) or pantograph not in names:
             raise KeyError(f"no lumped pantograph {pantograph!r}; there are {', '.join(names) or 'none'}")
-        displacement = _real(displacement, "displacement", "m")
-        velocity = _real(velocity, "velocity", "m/s")
-        if abs(displacement) > MAX_BASE_DISPLACEMENT or abs(velocity) > MAX_BASE_VELOCITY:
-            raise ValueError(f"the car body's displacement and velocity must lie within ±{MAX_BASE_DISPLACEMENT:g} m "
-                             f"and ±{MAX_BASE_VELOCITY:g} m/s, got {displacement!r} m and {velocity!r} m/s")
+        displacement = _valid(_CAR_BODY, displacement, "the car body's displacement (m)")
+        velocity = _valid(_CAR_BODY_VELOCITY, velocity, "the car body's velocity (m/s)")
         self._bases[names.index(pantograph)] = Still(displacement, velocity, since=self.time)
         if self._step == 0:
             self._start()

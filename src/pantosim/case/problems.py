@@ -11,6 +11,7 @@ from typing import Any, get_args
 
 from pydantic import BaseModel, ValidationError
 
+from ..plan import budget_problems, sanity
 from .schema import PANTOGRAPH_NAME, Case
 
 
@@ -167,8 +168,6 @@ def case_problems(case: Case) -> list[tuple[str, str]]:
             problems.append((f"run.probes[{i}]", f"probe at {x} m is given twice"))
         seen.add(x)
     if not problems:  # a sound case: what it costs and whether its numbers mean anything, together
-        from ..plan import budget_problems, sanity
-
         problems += budget_problems(case) + sanity(case)[0]
     if run.filter_hz >= 0.5 / run.dt:  # the step is what resolves: the filter is the standard's (EN 50317)
         problems.append(("run.dt", f"dt {run.dt:g} s puts the Nyquist frequency ({0.5 / run.dt:g} Hz) at or below "

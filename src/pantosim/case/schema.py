@@ -15,7 +15,7 @@ from pydantic import AfterValidator, Field, model_validator
 
 from .._schema import Count, FiniteFloat, NonNegativeFloat, PositiveFloat, Speed, StrictModel, Text, Zone
 from ..catenary import TYPES
-from ..plan import SOLVER_CHOICES
+from ..plan import MAX_DISPLACEMENT, SOLVER_CHOICES
 
 # --------------------------------------------------------------------------- pantographs
 
@@ -31,7 +31,7 @@ class Uplift(StrictModel):
         return self.static + self.aero * speed_kmh**2
 
 
-MAX_BASE_DISPLACEMENT = 5.0  # m: a car body's height beyond any pantograph's working range
+MAX_BASE_DISPLACEMENT = MAX_DISPLACEMENT  # m: a car body's height, as far as any head may be from rest
 CarBodyHeight = Annotated[FiniteFloat, Field(ge=-MAX_BASE_DISPLACEMENT, le=MAX_BASE_DISPLACEMENT)]
 
 
