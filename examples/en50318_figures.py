@@ -1,4 +1,4 @@
-"""Run the EN 50318 speed study (examples/en50318_speed_study.toml) and draw the README's
+"""Run the EN 50318 speed study (examples/en50318_speed_study.toml) and draw the models page's
 figure of it into docs/figures/.
 
     python examples/en50318_figures.py

@@ -1,4 +1,4 @@
-"""Run examples/line.toml and draw the README's figures of it into docs/figures/.
+"""Run examples/line.toml and draw the models page's figures of it into docs/figures/.
 
     python examples/line_figures.py
 """

@@ -1,4 +1,4 @@
-"""Run examples/portal.toml at 120 and 160 km/h and draw the README's figure of it into
+"""Run examples/portal.toml at 120 and 160 km/h and draw the models page's figure of it into
 docs/figures/.
 
     python examples/portal_figures.py

@@ -16,7 +16,7 @@ SETTINGS = [
     {"histories": "none"},
     {"histories": "full"},
     {"decimate": 7},
-    {"variables": ["contact_force", "position"]},  # the README's example
+    {"variables": ["contact_force", "position"]},  # docs/cases.md's example
     {"variables": []},
     {"histories": "full", "decimate": 3, "variables": ["probe_displacement", "speed"]},
     *({"variables": [name]} for name in OUTPUT_VARIABLES),

@@ -1,6 +1,6 @@
 """Span design: the founding paper's analytical criteria and the simulation-based recommendation.
 
-Conventions (the paper is loose here, see README):
+Conventions (the paper is loose here, see docs/models.md):
 - Eq. 7, v_u = (π/L)·√(EI/ρ): ρ is read as mass per unit length (kg/m), the only reading that
   gives a speed. It equals the critical speed 2·f1·L of a simply supported span.
 - Eq. 8, L² < 768·0.12·F_c·EI / (4π²·ρ·v²): dimensionally inconsistent as printed; it gives

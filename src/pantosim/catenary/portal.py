@@ -162,7 +162,7 @@ class Transition(StrictModel):
     """The transition bar at a tunnel portal: it takes up the contact wire, whose tension is
     anchored at the portal, and grows in bending stiffness and mass per length from the wire's
     values to the conductor rail's, on suspensions like the rail's. No published figures were
-    found for its length or grading: the defaults are this project's assumptions (see README)."""
+    found for its length or grading: the defaults are this project's assumptions (see docs/models.md)."""
 
     length: PositiveFloat = 10.0  # m
     grading: Literal["geometric", "linear"] = "geometric"  # how EI and ρA grow along it

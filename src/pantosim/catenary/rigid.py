@@ -403,7 +403,7 @@ class Joint(StrictModel):
 class EndRamp(StrictModel):
     """The end approach of a bar: its last ``length`` metres bend up, away from the pantograph,
     by ``rise`` at the tip. No published figures exist; the defaults are this project's
-    assumption (see README)."""
+    assumption (see docs/models.md)."""
 
     length: PositiveFloat = 6.0  # m
     rise: NonNegativeFloat = 0.01  # m
