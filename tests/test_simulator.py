@@ -361,3 +361,20 @@ def test_a_result_says_whether_the_run_reached_its_end_and_cites_its_presets():
     assert not early.success and early.status == 1 and early.nsteps == 26 and "before its end" in early.message
     cited = {f"pantographs.{p.name}": p.citation for p in case.pantographs if p.citation}
     assert cited and whole.summary["citations"] == cited
+
+
+def test_a_result_cites_the_catenary_and_pantograph_presets_it_used():
+    from pantosim import presets
+    from pantosim.case import case_from_dict
+
+    case = case_from_dict({
+        "catenary": {"preset": "ocr-hu2025-1", "n_spans": 6},
+        "pantographs": [{"preset": "DSA380"}],
+        "run": {"speed_kmh": 120.0, "dt": 2e-4, "skip_spans": 1},
+    })
+    sim = Simulator(case)
+    sim.advance(steps=5)
+    cited = sim.result().citations
+    assert cited == {"catenary": presets.get("catenaries", "ocr-hu2025-1")["citation"],
+                     "pantographs.leading": presets.get("pantographs", "DSA380")["citation"]}
+    assert case.catenary.preset == "ocr-hu2025-1"

@@ -47,9 +47,11 @@ EndCondition = Literal["free", "pinned", "clamped"]
 
 
 class StrictModel(BaseModel):
-    """The base of every input model: unknown keys are errors, a validated model is frozen."""
+    """The base of every input model: unknown keys are errors, a validated model is frozen. A
+    field's docstring, "[unit] One sentence.", is its description: the generated case-file
+    reference reads it."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 def capped(count: float) -> int:
@@ -68,5 +70,8 @@ class Zone(StrictModel):
     each pantograph's contact point is."""
 
     name: Text = Field(min_length=1)
-    start: FiniteFloat  # m
-    end: FiniteFloat  # m
+    """The zone's name, as its statistics are labelled."""
+    start: FiniteFloat
+    """[m] Where the zone begins."""
+    end: FiniteFloat
+    """[m] Where the zone ends (beyond start)."""

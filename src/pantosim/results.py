@@ -25,6 +25,8 @@ from .system import System
 if TYPE_CHECKING:
     import xarray as xr
 
+    from .case import Case
+
 
 UNITS = {
     "time": "s",
@@ -63,6 +65,15 @@ DESCRIPTIONS = {
 }
 
 
+def citations(case: Case) -> dict[str, str]:
+    """The sources of the presets a case uses, by the key they fill (``catenary``,
+    ``catenary.flexible``, ``pantographs.<name>``)."""
+    found = {"catenary": case.catenary.citation,
+             "catenary.flexible": getattr(getattr(case.catenary, "flexible", None), "citation", None),
+             **{f"pantographs.{p.name}": p.citation for p in case.pantographs}}
+    return {key: text for key, text in found.items() if text}
+
+
 class Result:
     """A run: ``dataset`` (xarray) and ``summary`` (the dict of summary.json), and in the manner
     of scipy's results ``success``, ``status``, ``message`` and ``nsteps``.
@@ -93,6 +104,11 @@ class Result:
         done = (f"{run['steps']} steps of {run['dt']:g} s ({run['simulated_time_s']:.3f} s simulated, "
                 f"{run['wall_time_s']:.2f} s wall, {run['solver']} solver)")
         return f"the run reached its end: {done}" if self.success else f"a part of the run, before its end: {done}"
+
+    @property
+    def citations(self) -> dict[str, str]:
+        """The sources of the presets used, by the key they fill (also in summary.json)."""
+        return dict(self.summary.get("citations", {}))
 
     def __init__(self, dataset: xr.Dataset | Callable[[], xr.Dataset] | None, summary: dict):
         self._dataset = dataset
@@ -229,8 +245,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         "zones": zones,
         "run": run,
         "units": {"force": "N", "length": "m", "time": "s", "speed": "km/h"},
-        # the sources of the presets used, by the key they fill
-        "citations": {f"pantographs.{p.name}": p.citation for p in case.pantographs if p.citation},
+        "citations": citations(case),
     }
 
     def build_dataset():

@@ -16,6 +16,7 @@ from .._schema import (
     NonNegativeFloat,
     PositiveFloat,
     Speed,
+    StrictModel,
     Text,
 )
 from .loading import MAX_DEPTH, MAX_FILE_BYTES, case_from_dict, load_case, parse_value, read_toml
@@ -35,6 +36,6 @@ from .schema import (
 __all__ = [
     "MAX_BASE_DISPLACEMENT", "MAX_DEPTH", "MAX_FILE_BYTES", "MAX_MAGNITUDE", "MAX_SPEED_KMH", "MIN_POSITIVE",
     "MIN_SPEED_KMH", "OUTPUT_VARIABLES", "BaseMotion", "Case", "Contact", "Count", "FiniteFloat", "Flag",
-    "NonNegativeFloat", "Output", "Pantograph", "PositiveFloat", "Run", "Speed", "Text", "Uplift", "case_from_dict",
-    "case_problems", "load_case", "parse_value", "read_toml", "schema_problems",
+    "NonNegativeFloat", "Output", "Pantograph", "PositiveFloat", "Run", "Speed", "StrictModel", "Text", "Uplift",
+    "case_from_dict", "case_problems", "load_case", "parse_value", "read_toml", "schema_problems",
 ]

@@ -181,7 +181,6 @@ def _resolve_presets(data: dict) -> dict:
         for i, panto in enumerate(pantographs):
             if isinstance(panto, dict) and "preset" in panto:
                 base = _preset("pantographs", panto["preset"], dotted(("pantographs", i, "preset"), data))
-                base["preset"] = base.pop("name")
                 pantographs[i] = _merge(base, {k: v for k, v in panto.items() if k != "preset"})
     return data
 
@@ -191,9 +190,7 @@ def _preset(kind: str, name: Any, key: str) -> dict:
         data = presets.get(kind, str(name))
     except KeyError as err:
         raise CaseError(err.args[0], key=key) from None
-    if kind == "catenaries":
-        data.pop("name")
-        data.pop("citation")
+    data["preset"] = data.pop("name")  # the preset's name and citation stay in the case (Result.citations)
     return data
 
 

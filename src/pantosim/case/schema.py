@@ -23,8 +23,10 @@ from ..plan import MAX_DISPLACEMENT, SOLVER_CHOICES
 class Uplift(StrictModel):
     """Uplift law F0(v) = static + aero·v², v in km/h, N. Both terms push up (never negative)."""
 
-    static: PositiveFloat  # N
-    aero: NonNegativeFloat = 0.0  # N/(km/h)²
+    static: PositiveFloat
+    """[N] The static uplift, at standstill."""
+    aero: NonNegativeFloat = 0.0
+    """[N/(km/h)²] The aerodynamic term, times the speed squared."""
 
     def force(self, speed_kmh):
         """F0 at ``speed_kmh`` (a number or an array), N."""
@@ -43,10 +45,14 @@ class BaseMotion(StrictModel):
     [time s, displacement m] rows, linear between rows and held at its end values.
     """
 
-    amplitude: CarBodyHeight | None = None  # m
-    frequency_hz: PositiveFloat | None = None  # Hz
-    phase_deg: FiniteFloat = 0.0  # degrees
-    table: list[tuple[NonNegativeFloat, CarBodyHeight]] | None = None  # [[t s, z m], ...]
+    amplitude: CarBodyHeight | None = None
+    """[m] Amplitude of a harmonic car-body motion."""
+    frequency_hz: PositiveFloat | None = None
+    """[Hz] Frequency of a harmonic car-body motion."""
+    phase_deg: FiniteFloat = 0.0
+    """[degrees] Phase of a harmonic car-body motion."""
+    table: list[tuple[NonNegativeFloat, CarBodyHeight]] | None = None
+    """[s, m] Rows of [time, height] instead of a harmonic: linear between rows, held at the ends."""
 
     @model_validator(mode="after")
     def _one_kind(self) -> BaseMotion:
@@ -77,17 +83,30 @@ class Pantograph(StrictModel):
     """A lumped-mass chain (head first) or a moving constant force (``model = "force"``)."""
 
     name: Annotated[Text, AfterValidator(_pantograph_name)]
-    offset: FiniteFloat = 0.0  # m, position in the train: leading 0, trailing −spacing
+    """A letter, then up to 63 letters, digits, '_' or '-'; it names output columns and --set keys. Default: leading,
+    trailing, ... by offset."""
+    offset: FiniteFloat = 0.0
+    """[m] Position in the train: 0 for the leading pantograph, minus the spacing for a trailing one."""
     model: Literal["lumped", "force"] = "lumped"
-    masses: list[PositiveFloat] | None = None  # kg, head first
-    stiffnesses: list[PositiveFloat] | None = None  # N/m, k_i joins mass i to i+1, last to car
-    dampings: list[NonNegativeFloat] | None = None  # N·s/m, like stiffnesses
+    """A chain of lumped masses ("lumped") or a moving constant force ("force")."""
+    masses: list[PositiveFloat] | None = None
+    """[kg] The chain's masses, head first."""
+    stiffnesses: list[PositiveFloat] | None = None
+    """[N/m] Springs: the i-th joins mass i to mass i+1, the last joins the frame to the car body."""
+    dampings: list[NonNegativeFloat] | None = None
+    """[N·s/m] Dashpots, placed like the stiffnesses."""
     uplift: Uplift
-    strips: list[FiniteFloat] = Field(default=[0.0], min_length=1)  # m, collector strips along x
-    head_length: PositiveFloat = 0.6  # m, the head's extent along the track (for spacing checks)
+    """The uplift force on the lowest mass (a table of static and aero)."""
+    strips: list[FiniteFloat] = Field(default=[0.0], min_length=1)
+    """[m] Positions of the collector strips along x, from the pantograph's reference point."""
+    head_length: PositiveFloat = 0.6
+    """[m] The head's extent along the track; pantographs closer than this are refused."""
     base_motion: BaseMotion | None = None
+    """Vertical motion of the car body under this pantograph (default: none)."""
     preset: str | None = None
+    """A named pantograph preset (see the presets reference); keys given here override it."""
     citation: str | None = None
+    """Where the parameters come from; filled in from the preset."""
 
     @property
     def lumped(self) -> bool:
@@ -122,25 +141,39 @@ class Pantograph(StrictModel):
 class Contact(StrictModel):
     """Penalty contact, F = k_c·max(0, δ): k_c for the whole head, shared equally by its strips."""
 
-    stiffness: PositiveFloat = 82300.0  # N/m, the literature's value (see parameters.md)
+    stiffness: PositiveFloat = 82300.0
+    """[N/m] Penalty stiffness of the contact for the whole head, shared equally by its strips."""
 
 
 class Run(StrictModel):
     """How to run: speed, time step, solver, window and probes."""
 
-    speed_kmh: Speed | None = None  # constant speed, km/h
-    speed_profile: Annotated[list[tuple[FiniteFloat, Speed]], Field(min_length=1)] | None = None  # [[x m, km/h]]
-    dt: PositiveFloat = 1e-4  # s
-    solver: Literal[SOLVER_CHOICES] = "auto"  # auto: modal, unless one bar is too long for it (plan.SOLVERS)
-    integrator: Literal["newmark", "hht"] = "newmark"  # newmark: average acceleration
+    speed_kmh: Speed | None = None
+    """[km/h] Constant speed of the train."""
+    speed_profile: Annotated[list[tuple[FiniteFloat, Speed]], Field(min_length=1)] | None = None
+    """[m, km/h] Rows of [x, speed] instead of a constant speed, linear in x between rows."""
+    dt: PositiveFloat = 1e-4
+    """[s] Time step."""
+    solver: Literal[SOLVER_CHOICES] = "auto"
+    """"auto" (modal, unless a bar is too long for it), "modal", "direct" or "direct-dense"."""
+    integrator: Literal["newmark", "hht"] = "newmark"
+    """"newmark" (average acceleration, no numerical damping) or "hht" (Hilber–Hughes–Taylor α)."""
     hht_alpha: Annotated[FiniteFloat, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05
-    start: FiniteFloat | None = None  # m, leading pantograph's x at the first step
-    end: FiniteFloat | None = None  # m, leading pantograph's x at the last step
-    skip_spans: Count = 2  # spans dropped from statistics at each end
-    probes: list[FiniteFloat] = []  # m, x of displacement probes
-    filter_hz: PositiveFloat = 20.0  # low-pass cut-off for statistics (EN 50317/50318)
-    mode_cutoff_hz: PositiveFloat = 150.0  # modal solver: keep catenary modes up to here, Hz
-    zones: list[Zone] = []  # stretches with statistics of their own
+    """The HHT α, between −1/3 and 0; only with integrator = "hht"."""
+    start: FiniteFloat | None = None
+    """[m] The leading pantograph's x at the first step (default: its first contact point at the line's start)."""
+    end: FiniteFloat | None = None
+    """[m] The leading pantograph's x at the last step (default: the rearmost contact point at the line's end)."""
+    skip_spans: Count = 2
+    """Spans left out of the statistics at each end of the line."""
+    probes: list[FiniteFloat] = []
+    """[m] Positions x where the catenary's displacement is recorded."""
+    filter_hz: PositiveFloat = 20.0
+    """[Hz] Cut-off of the low-pass filter applied before statistics (EN 50317 / EN 50318: 20 Hz)."""
+    mode_cutoff_hz: PositiveFloat = 150.0
+    """[Hz] Modal solver: the catenary modes kept are those up to this frequency."""
+    zones: list[Zone] = []
+    """Stretches of line with statistics of their own (a table of name, start, end)."""
 
     def problems(self) -> list[tuple[str, str]]:
         """Combinations of keys that the types cannot check: (key below run, reason) pairs."""
@@ -184,8 +217,11 @@ class Output(StrictModel):
     ``variables`` named (default: all) are kept."""
 
     histories: Literal["full", "none"] = "full"
+    """"full" keeps the time histories; "none" keeps statistics only."""
     decimate: Annotated[Count, Field(ge=1, le=10**9)] = 1
-    variables: list[Literal[OUTPUT_VARIABLES]] | None = None  # default: every variable
+    """Keep every n-th sample of the histories (statistics use every sample)."""
+    variables: list[Literal[OUTPUT_VARIABLES]] | None = None
+    """The history variables kept (default: all; see the output reference)."""
 
     def keeps(self, variable: str) -> bool:
         return self.variables is None or variable in self.variables
@@ -200,12 +236,19 @@ class Case(StrictModel):
     """A complete, validated case."""
 
     title: Text = ""
+    """A title for the case, copied into the results."""
     description: Text = ""
+    """Free text, copied into the results."""
     catenary: CatenarySection
+    """The overhead line; its type key picks the model."""
     pantographs: list[Pantograph] = Field(min_length=1)
+    """The pantographs, one table each."""
     contact: Contact = Contact()
+    """The penalty contact."""
     run: Run
+    """Speed, time step, solver and statistics."""
     output: Output = Output()
+    """What a run keeps."""
 
     @property
     def train_extent(self) -> tuple[float, float]:

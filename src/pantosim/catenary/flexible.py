@@ -39,7 +39,7 @@ from .._schema import Count, NonNegativeFloat, PositiveFloat, StrictModel, Zone,
 from ..errors import CaseError
 from ..irregularity import wear_profile
 from . import beam
-from ._common import Wear, length_problems, random_wear_problems
+from ._common import Cited, Wear, length_problems, random_wear_problems
 from ._mesh import as_tracks, hermite_points
 from .interface import CatenarySize, FixedRows, OnePart, OutsideStructure
 
@@ -395,9 +395,12 @@ def _hang(profile, dofs, blocks, weight, held, heights, point_loads: dict[int, f
 class Wire(StrictModel):
     """A tensioned wire of a flexible catenary: an Euler–Bernoulli beam under axial tension."""
 
-    tension: PositiveFloat  # N
-    bending_stiffness: PositiveFloat  # N·m² (EI)
-    mass_per_length: PositiveFloat  # kg/m (ρA)
+    tension: PositiveFloat
+    """[N] Axial tension of the wire."""
+    bending_stiffness: PositiveFloat
+    """[N·m²] Bending stiffness EI."""
+    mass_per_length: PositiveFloat
+    """[kg/m] Mass per length ρA."""
 
     @property
     def wave_speed(self) -> float:
@@ -409,28 +412,37 @@ class Droppers(StrictModel):
     """The droppers of every span: at ``positions`` (m from the span's first support), each a
     spring of ``stiffness`` that acts in tension only, with a clamp mass on each wire."""
 
-    positions: list[PositiveFloat] = Field(min_length=1)  # m, from each span's first support, increasing
-    stiffness: PositiveFloat  # N/m, in tension
-    clamp_mass_contact: NonNegativeFloat = 0.0  # kg, on the contact wire
-    clamp_mass_messenger: NonNegativeFloat = 0.0  # kg, on the messenger wire
+    positions: list[PositiveFloat] = Field(min_length=1)
+    """[m] Positions of the droppers in every span, from its first support, increasing."""
+    stiffness: PositiveFloat
+    """[N/m] Stiffness of a dropper in tension (a slack dropper carries nothing)."""
+    clamp_mass_contact: NonNegativeFloat = 0.0
+    """[kg] Mass of a dropper's clamp on the contact wire."""
+    clamp_mass_messenger: NonNegativeFloat = 0.0
+    """[kg] Mass of a dropper's clamp on the messenger wire."""
 
 
 class SteadyArm(StrictModel):
     """The steady arm at every support: a mass on the contact wire and a spring to ground."""
 
-    stiffness: PositiveFloat  # N/m, vertical
-    mass: NonNegativeFloat = 0.0  # kg, lumped on the contact wire
+    stiffness: PositiveFloat
+    """[N/m] Vertical stiffness of the steady arm at every support."""
+    mass: NonNegativeFloat = 0.0
+    """[kg] Mass of the steady arm, lumped on the contact wire."""
 
 
 class MessengerSupport(StrictModel):
     """The messenger wire's support at every pole: a spring (and dashpot) to ground."""
 
-    stiffness: PositiveFloat  # N/m, vertical
-    mass: NonNegativeFloat = 0.0  # kg, lumped on the messenger wire
-    damping: NonNegativeFloat = 0.0  # N·s/m
+    stiffness: PositiveFloat
+    """[N/m] Vertical stiffness of the messenger's support at every pole."""
+    mass: NonNegativeFloat = 0.0
+    """[kg] Mass lumped on the messenger wire at every support."""
+    damping: NonNegativeFloat = 0.0
+    """[N·s/m] Damping of the messenger's support."""
 
 
-class FlexibleCatenary(StrictModel):
+class FlexibleCatenary(Cited):
     """Flexible catenary: a contact wire hung from a messenger wire by droppers, both wires
     tensioned beams pinned at the first and last support. Heights are from the contact wire's
     design height at the supports (z = 0); the messenger sits ``encumbrance`` above it there, and
@@ -438,20 +450,35 @@ class FlexibleCatenary(StrictModel):
     dropper lengths are found so that the contact wire takes those heights at rest."""
 
     type: Literal["flexible"] = "flexible"
-    span: PositiveFloat  # m
+    """"flexible": a contact wire hung from a messenger wire by droppers."""
+    span: PositiveFloat
+    """[m] Distance between supports."""
     n_spans: Annotated[Count, Field(ge=2)]
+    """Number of spans (at least 2)."""
     contact_wire: Wire
+    """The contact wire (tension, bending_stiffness, mass_per_length)."""
     messenger_wire: Wire
+    """The messenger wire (tension, bending_stiffness, mass_per_length)."""
     droppers: Droppers
+    """The droppers, the same in every span."""
     steady_arm: SteadyArm
+    """The steady arm at every support."""
     messenger_support: MessengerSupport
-    encumbrance: PositiveFloat = 1.2  # m, messenger above the contact wire at the supports (system height)
-    presag: NonNegativeFloat = 0.0  # m, the contact wire's design sag at mid-span
-    stagger: NonNegativeFloat = 0.0  # m, lateral offset of the contact wire at the supports, alternating (reports only)
-    element_length: PositiveFloat = 0.5  # m, target finite-element length (the mesh also has nodes at droppers)
-    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
+    """The messenger's support at every pole."""
+    encumbrance: PositiveFloat = 1.2
+    """[m] System height: the messenger above the contact wire at the supports."""
+    presag: NonNegativeFloat = 0.0
+    """[m] The contact wire's design sag at mid-span (a parabola through the supports)."""
+    stagger: NonNegativeFloat = 0.0
+    """[m] Lateral offset of the contact wire at the supports, alternating (reported only)."""
+    element_length: PositiveFloat = 0.5
+    """[m] Target finite-element length (the mesh also has nodes at the droppers)."""
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)
+    """[1/s, s] Rayleigh damping (α, β): C = αM + βK."""
     wear: Wear | None = None
-    seed: Annotated[Count, Field(lt=2**63)] = 0  # a study's replicate number (no random input yet)
+    """Periodic wear of the contact wire (default: none)."""
+    seed: Annotated[Count, Field(lt=2**63)] = 0
+    """A study's replicate number (the flexible line has no random input yet)."""
 
     @property
     def length(self) -> float:

@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import Field
 
 from .._schema import Count, NonNegativeFloat, PositiveFloat, StrictModel, Zone, capped
-from ._common import Wear, length_problems, random_wear_problems
+from ._common import Cited, Wear, length_problems, random_wear_problems
 from .flexible import FlexibleCatenary, FlexibleCatenaryModel, Layout, assemble, flexible_span
 from .interface import CatenarySize
 from .rigid import RigidCatenary, Suspension
@@ -145,13 +145,20 @@ class RigidSide(StrictModel):
     """The conductor rail of a portal line: a rigid bar on equivalent suspensions, one every
     ``span``."""
 
-    span: PositiveFloat  # m
+    span: PositiveFloat
+    """[m] Distance between the conductor rail's suspensions."""
     n_spans: Annotated[Count, Field(ge=1)]
-    bending_stiffness: PositiveFloat  # N·m² (EI)
-    mass_per_length: PositiveFloat  # kg/m (ρA)
+    """Number of spans of conductor rail."""
+    bending_stiffness: PositiveFloat
+    """[N·m²] Bending stiffness EI of the conductor rail."""
+    mass_per_length: PositiveFloat
+    """[kg/m] Mass per length ρA of the conductor rail."""
     suspension: Suspension
-    element_length: PositiveFloat = 0.1  # m
-    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
+    """The equivalent suspension at every support of the rail."""
+    element_length: PositiveFloat = 0.1
+    """[m] Target finite-element length."""
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)
+    """[1/s, s] Rayleigh damping (α, β): C = αM + βK."""
 
     @property
     def length(self) -> float:
@@ -164,29 +171,41 @@ class Transition(StrictModel):
     values to the conductor rail's, on suspensions like the rail's. No published figures were
     found for its length or grading: the defaults are this project's assumptions (see docs/models.md)."""
 
-    length: PositiveFloat = 10.0  # m
-    grading: Literal["geometric", "linear"] = "geometric"  # how EI and ρA grow along it
-    suspensions: Annotated[Count, Field(ge=1)] = 2  # equally spaced along it, the first at its wire end
-    element_length: PositiveFloat = 0.1  # m
+    length: PositiveFloat = 10.0
+    """[m] Length of the transition bar (this project's assumption: no published figure)."""
+    grading: Literal["geometric", "linear"] = "geometric"
+    """How EI and ρA grow along the bar: "geometric" or "linear"."""
+    suspensions: Annotated[Count, Field(ge=1)] = 2
+    """Number of suspensions on the bar, equally spaced, the first at its wire end."""
+    element_length: PositiveFloat = 0.1
+    """[m] Target finite-element length."""
     # where the contact wire's tension is anchored: at the rail end (the wire runs on, clamped in
     # the transition bar, so its tension stiffens the bar's soft end) or at the wire end (the
     # bar carries no tension)
     anchor: Literal["rail_end", "wire_end"] = "rail_end"
+    """Where the contact wire's tension is anchored: "rail_end" (it stiffens the bar) or "wire_end"."""
 
 
-class PortalCatenary(StrictModel):
+class PortalCatenary(Cited):
     """A line through a tunnel portal: a flexible catenary, a transition bar, and the rigid
     conductor rail inside the tunnel (``tunnel`` names the end of the line that lies inside it:
     "start", a train leaving the tunnel; "end", a train entering it). The contact wire's tension
     is anchored at the portal, the messenger's too; both sides are at the same nominal height."""
 
     type: Literal["portal"]
+    """"portal": a flexible catenary, a transition bar and a conductor rail."""
     tunnel: Literal["start", "end"] = "start"
+    """Which end of the line lies in the tunnel: "start" (a train leaving it) or "end"."""
     flexible: FlexibleCatenary
+    """The flexible catenary outside (the keys of a flexible catenary, without type)."""
     rigid: RigidSide
+    """The conductor rail inside the tunnel."""
     transition: Transition = Transition()
+    """The transition bar at the portal."""
     wear: Wear | None = None
+    """Wear of the contact surface along the whole line (default: none)."""
     seed: Annotated[Count, Field(lt=2**63)] = 0
+    """A study's replicate number."""
 
     @property
     def pieces(self) -> list[tuple[str, float]]:

@@ -37,7 +37,7 @@ from .._schema import (
 )
 from ..irregularity import end_ramp, wear_profile
 from . import beam
-from ._common import Wear, length_problems, within_a_wire
+from ._common import Cited, Wear, length_problems, within_a_wire
 from ._mesh import as_tracks, hermite_locate, hermite_points
 from .interface import CatenarySize, FixedRows, OnePart, OutsideStructure
 
@@ -353,17 +353,23 @@ class _Statics:
 class Suspension(StrictModel):
     """Equivalent suspension at every support: mass on the bar, spring and dashpot to ground."""
 
-    mass: NonNegativeFloat = 0.0  # kg
-    stiffness: PositiveFloat  # N/m
-    damping: NonNegativeFloat = 0.0  # N·s/m
+    mass: NonNegativeFloat = 0.0
+    """[kg] Equivalent mass at the support, on the bar (the paper's m_eq = 25.68 kg)."""
+    stiffness: PositiveFloat
+    """[N/m] Equivalent spring to ground (the paper's k_eq = 3.78e7 N/m)."""
+    damping: NonNegativeFloat = 0.0
+    """[N·s/m] Dashpot to ground, beside the spring."""
 
 
 class PointMasses(StrictModel):
     """Lumped masses on the bar at x = offset + j·every (j = 0, 1, ...) inside the line."""
 
-    mass: PositiveFloat  # kg
-    every: PositiveFloat | None = None  # m; None: a single mass at ``offset``
-    offset: NonNegativeFloat = 0.0  # m
+    mass: PositiveFloat
+    """[kg] Each lumped mass."""
+    every: PositiveFloat | None = None
+    """[m] Spacing of the series (default: a single mass at offset)."""
+    offset: NonNegativeFloat = 0.0
+    """[m] Position of the first mass, from the bar's start."""
 
 
 class Joint(StrictModel):
@@ -377,14 +383,22 @@ class Joint(StrictModel):
     raised cosine over the joint's stretch. Expansion joints get a statistics zone each."""
 
     kind: Literal["busbar", "expansion"] = "busbar"
-    offset: NonNegativeFloat = 0.0  # m
-    every: PositiveFloat | None = None  # m; None: a single joint at ``offset``
-    mass: NonNegativeFloat = 0.0  # kg
-    length: PositiveFloat = 0.5  # m
-    stiffness_factor: PositiveFloat = 1.0  # EI in the stretch / EI of the bar
-    rotational_stiffness: PositiveFloat | None = None  # N·m/rad: a hinge (instead of stiffness_factor)
+    """"busbar" or "expansion" (an expansion joint gets a statistics zone)."""
+    offset: NonNegativeFloat = 0.0
+    """[m] Position of the first joint, from the bar's start."""
+    every: PositiveFloat | None = None
+    """[m] Spacing of the series (default: a single joint at offset)."""
+    mass: NonNegativeFloat = 0.0
+    """[kg] Lumped mass of each joint."""
+    length: PositiveFloat = 0.5
+    """[m] Length of the joint's stretch, centred on it."""
+    stiffness_factor: PositiveFloat = 1.0
+    """EI in the joint's stretch over EI of the bar."""
+    rotational_stiffness: PositiveFloat | None = None
+    """[N·m/rad] A hinge instead of stiffness_factor: the stretch's bending compliance l/EI is 1/k_θ."""
     misalignment_std: Annotated[NonNegativeFloat, AfterValidator(
-        lambda s: within_a_wire(3 * s, "3·misalignment_std") / 3)] = 0.0  # m, seeded random height of each bump
+        lambda s: within_a_wire(3 * s, "3·misalignment_std") / 3)] = 0.0
+    """[m] σ of each joint's seeded random bump of the contact surface; 3σ at most 20 mm."""
 
     @model_validator(mode="after")
     def _one_stiffness(self) -> Joint:
@@ -405,27 +419,43 @@ class EndRamp(StrictModel):
     by ``rise`` at the tip. No published figures exist; the defaults are this project's
     assumption (see docs/models.md)."""
 
-    length: PositiveFloat = 6.0  # m
-    rise: NonNegativeFloat = 0.01  # m
+    length: PositiveFloat = 6.0
+    """[m] Length of the end approach (this project's assumption: no published figure)."""
+    rise: NonNegativeFloat = 0.01
+    """[m] How far the bar's tip bends up, away from the pantograph."""
 
 
 class _BarKeys(StrictModel):
     """Keys that describe one bar (one anchor section): the line's defaults, or a section's own."""
 
-    span: PositiveFloat  # m, distance between suspensions
-    n_spans: Annotated[Count, Field(ge=1)] | None = None  # with sections: each section's default
-    bending_stiffness: PositiveFloat  # N·m² (EI)
-    mass_per_length: PositiveFloat  # kg/m (ρA)
-    element_length: PositiveFloat = 0.1  # m, target finite-element length
+    span: PositiveFloat
+    """[m] Distance between suspensions; supports at every multiple of span from the bar's start."""
+    n_spans: Annotated[Count, Field(ge=1)] | None = None
+    """Number of spans (with sections: each section's default)."""
+    bending_stiffness: PositiveFloat
+    """[N·m²] Bending stiffness EI of the bar."""
+    mass_per_length: PositiveFloat
+    """[kg/m] Mass per length ρA of the bar (the paper's ρ in eq. 7)."""
+    element_length: PositiveFloat = 0.1
+    """[m] Target finite-element length (each span gets equal elements)."""
     ends: EndCondition | tuple[EndCondition, EndCondition] = "free"
-    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)  # (α 1/s, β s)
+    """"free", "pinned" or "clamped", or a pair [start, end]."""
+    rayleigh: tuple[NonNegativeFloat, NonNegativeFloat] = (0.0, 0.0)
+    """[1/s, s] Rayleigh damping (α, β): C = αM + βK."""
     suspension: Suspension
-    point_masses: list[PointMasses] = []  # offsets from the bar's start
-    joints: list[Joint] = []  # offsets from the bar's start
+    """The equivalent Π suspension at every support."""
+    point_masses: list[PointMasses] = []
+    """Series of lumped masses on the bar (clamps, section insulators)."""
+    joints: list[Joint] = []
+    """Series of expansion or busbar joints."""
     wear: Wear | None = None
-    end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None  # both ends, or (start, end)
-    support_height_deviations: list[FiniteFloat] | None = None  # m, one per support, z up
-    support_height_std: NonNegativeFloat = 0.0  # m, random installation tolerance of each support
+    """Wear of the contact surface (default: none)."""
+    end_ramps: EndRamp | tuple[EndRamp | None, EndRamp | None] | None = None
+    """The end approaches: one table for both ends, or a pair [start, end] (either may be omitted)."""
+    support_height_deviations: list[FiniteFloat] | None = None
+    """[m] Height of each support from the design, z up, one per support (n_spans + 1)."""
+    support_height_std: NonNegativeFloat = 0.0
+    """[m] σ of a seeded random installation error of each support's height."""
 
 
 BAR_KEYS = tuple(_BarKeys.model_fields)
@@ -436,7 +466,7 @@ def _section_model() -> type[StrictModel]:
     optional (an omitted one takes the ``[catenary]`` value), with the same constraints."""
     def optional(field):
         kind = Annotated[field.annotation, *field.metadata] if field.metadata else field.annotation
-        return kind | None, None
+        return kind | None, Field(None, description=f"{field.description} Default: the [catenary] value.")
 
     bar_keys = {name: optional(field) for name, field in _BarKeys.model_fields.items()}
     return create_model(
@@ -445,8 +475,9 @@ def _section_model() -> type[StrictModel]:
             "over ``n_spans`` spans. Every other key is optional; an omitted one takes the "
             "``[catenary]`` value. Positions inside the section (point masses, joints) are "
             "measured from its start."),
-        start=(NonNegativeFloat, ...),  # m
-        seed=(Annotated[Count, Field(lt=2**63)] | None, None),  # default: derived from catenary.seed and the index
+        start=(NonNegativeFloat, Field(description="[m] x of the section's first support.")),
+        seed=(Annotated[Count, Field(lt=2**63)] | None,
+              Field(None, description="The section's own seed (default: derived from catenary.seed and the index).")),
         **bar_keys)
 
 
@@ -457,14 +488,18 @@ RIGID_UPLIFT_LIMIT = 0.5  # m: a conductor rail lifted this far has left its cla
 EXPANSION_ZONE_SPANS = 0.5  # an expansion joint's zone reaches this many spans to either side
 
 
-class RigidCatenary(_BarKeys):
+class RigidCatenary(_BarKeys, Cited):
     """Overhead conductor rail: Euler–Bernoulli bars on equivalent Π suspensions; one bar, or a
     chain of anchor sections (``sections``) that may overlap."""
 
     type: Literal["rigid"] = "rigid"
+    """"rigid": an overhead conductor rail."""
     gravity: Flag = True
-    seed: Annotated[Count, Field(lt=2**63)] = 0  # seeds the random support heights (a study's replicates vary it)
-    sections: list[Section] | None = None  # anchor sections in order along x (None: one bar from x = 0)
+    """Whether the bar's own weight acts (the static sag between supports)."""
+    seed: Annotated[Count, Field(lt=2**63)] = 0
+    """Seeds the random support heights, joint bumps and wear (a study's replicates vary it)."""
+    sections: list[Section] | None = None
+    """Anchor sections in order along x (default: one bar from x = 0)."""
 
     def bars(self) -> list[RigidCatenary]:
         """The line's bars, each as a one-bar catenary starting at its own x = 0 (see

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from ..case import (
     Case,
@@ -20,6 +20,7 @@ from ..case import (
     FiniteFloat,
     NonNegativeFloat,
     PositiveFloat,
+    StrictModel,
     Text,
     case_from_dict,
     read_toml,
@@ -28,14 +29,17 @@ from ..case import (
 from ..errors import CaseError
 
 
-class Criteria(BaseModel):
+class Criteria(StrictModel):
     """Current-collection quality criteria (EN 50367 / TSI ENE family, AC lines)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    max_std_ratio: PositiveFloat = 0.3  # σ ≤ 0.3·Fm
-    min_stat_min: FiniteFloat = 0.0  # Fm − 3σ > this (N): no predicted contact loss
-    max_stat_max: PositiveFloat = 350.0  # Fm + 3σ ≤ this (N), AC
-    max_contact_loss_pct: NonNegativeFloat = 0.0  # simulated contact loss, %
+    max_std_ratio: PositiveFloat = 0.3
+    """A pass needs σ ≤ this × Fm (EN 50367: 0.3)."""
+    min_stat_min: FiniteFloat = 0.0
+    """[N] A pass needs Fm − 3σ above this: no predicted contact loss."""
+    max_stat_max: PositiveFloat = 350.0
+    """[N] A pass needs Fm + 3σ at most this (AC lines: 350 N)."""
+    max_contact_loss_pct: NonNegativeFloat = 0.0
+    """[%] A pass needs the simulated contact loss at most this."""
 
     def check(self, stats: dict) -> dict[str, bool]:
         """Which criteria one pantograph's statistics meet."""
@@ -47,18 +51,25 @@ class Criteria(BaseModel):
         }
 
 
-class StudySpec(BaseModel):
+class StudySpec(StrictModel):
     """The study file, validated."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
     title: Text = ""
+    """A title for the study and its report."""
     base: Text | dict[str, Any]
+    """The base case: a path relative to the study file, or an inline table."""
     sweep: dict[str, list[Any]] = {}
+    """Dotted case keys, each with a list of values."""
     mode: Literal["grid", "zip"] = "grid"
+    """"grid" (every combination) or "zip" (the lists in step, of one length)."""
     replicates: Annotated[Count, Field(ge=1, le=100_000)] = 1
+    """Runs of every sweep point, with catenary.seed = 0, 1, 2, ..."""
     workers: Annotated[Count, Field(ge=1, le=1024)] | None = None
-    scheduler: Text | None = None  # Dask scheduler address
+    """Worker processes (default: the cores of the machine)."""
+    scheduler: Text | None = None
+    """Address of a Dask scheduler; the cases run on its cluster."""
     criteria: Criteria = Criteria()
+    """The pass criteria of the report."""
 
 
 @dataclass(frozen=True)
