@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import logging
 import os
 import re
 import stat
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -28,6 +30,8 @@ import scipy.sparse as sp
 
 from ._atomic import write_atomic
 
+LOG = logging.getLogger(__name__)  # the command line shows its INFO lines
+SLOW_SECONDS = 1.0  # a computation that took longer is said, with where later runs find it
 MEMORY_SIZE = 8  # entries kept in memory (a sweep over speed or tolerances reuses them)
 DISK_LIMIT = 2**30  # bytes of cache files kept on disk
 FORMAT = "4"  # bump when the meaning of a cached value changes (4: files tagged as ours)
@@ -92,8 +96,14 @@ def cached(key: tuple, compute: Callable[[], tuple[np.ndarray, ...]],
         if value is not None and check is not None and not _holds(check, value):
             value = None
     if value is None:
+        started = time.perf_counter()
         value = tuple(compute())
         _to_disk(key, value)
+        took = time.perf_counter() - started
+        if took > SLOW_SECONDS:
+            folder = cache_dir()
+            later = f"later runs read it from the cache ({folder})" if folder else "the disk cache is off"
+            LOG.info("computed the %s in %.1f s; %s", key[0], took, later)
     value = tuple(np.ascontiguousarray(v) for v in value)  # the kernel reads rows: C order, copied once
     while len(_MEMORY) >= MEMORY_SIZE:
         _MEMORY.pop(next(iter(_MEMORY)))

@@ -59,11 +59,17 @@ class _Notes(logging.Handler):
         click.echo(f"note: {record.getMessage()}", err=True)
 
 
+def _quiet(quiet: bool) -> None:
+    """``--quiet``: no progress bar and no notes, only warnings and errors."""
+    if quiet:
+        logging.getLogger("pantosim").setLevel(logging.WARNING)
+
+
 def _show_progress_notes() -> None:
     engine = logging.getLogger("pantosim")
     if not any(isinstance(handler, _Notes) for handler in engine.handlers):
         engine.addHandler(_Notes())
-        engine.setLevel(logging.INFO)
+    engine.setLevel(logging.INFO)  # again at every command: --quiet lasts one command
 
 
 @click.group(cls=_Group)
@@ -73,6 +79,7 @@ def main():
 
 
 _case_argument = click.argument("case_file", type=click.Path(dir_okay=False, path_type=Path))
+_quiet_option = click.option("--quiet", is_flag=True, help="No progress bar and no notes (warnings and errors only).")
 _set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
                            help="Override a case key, e.g. --set run.speed_kmh=200 (repeatable).")
 
@@ -83,9 +90,11 @@ _set_option = click.option("--set", "overrides", multiple=True, metavar="KEY=VAL
               help="Output folder (default: results/<case name>).")
 @_set_option
 @click.option("--solver", type=click.Choice(SOLVER_CHOICES), default=None, help="Override run.solver.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
-def run(case_file, out_dir, overrides, solver, quiet):
-    """Run a case: writes result.nc, summary.json and timeseries.csv, prints the statistics.
+@_quiet_option
+@click.option("--no-plot", is_flag=True, help="Do not draw forces.png.")
+def run(case_file, out_dir, overrides, solver, quiet, no_plot):
+    """Run a case: writes result.nc, summary.json, timeseries.csv and forces.png, prints the
+    statistics.
 
     The output folder is replaced as a whole: it holds the previous run or this one."""
     from .results import check_replaceable
@@ -102,7 +111,7 @@ def run(case_file, out_dir, overrides, solver, quiet):
         click.echo(f"warning: {case_file}: {warning}", err=True)
     from .plots import run_picture
 
-    result.save(out_dir, picture=run_picture)
+    result.save(out_dir, picture=None if no_plot else run_picture)
     click.echo(format_summary(result.summary))
     click.echo(f"results written to {out_dir}/")
 
@@ -113,6 +122,7 @@ def _with_solver(overrides, solver: str | None) -> list[str]:
 
 
 def _with_progress(job, quiet: bool):
+    _quiet(quiet)
     if quiet or not sys.stderr.isatty():
         return job(None)
     bar = click.progressbar(length=1, label="simulating", file=sys.stderr)
@@ -211,13 +221,15 @@ def modes(case_file, count, as_json, overrides):
 @click.option("--json", "as_json", is_flag=True, help="Print {\"cases\": [{\"speed_kmh\", \"mean\", ...}]} (N, m).")
 @click.option("--solver", type=click.Choice(SOLVER_CHOICES), default=None, help="Override run.solver.")
 @_set_option
-def validate(reference, as_json, solver, overrides):
+@_quiet_option
+def validate(reference, as_json, solver, overrides, quiet):
     """Run a standard's reference model and judge it against its ranges (exit 1 if a row fails).
 
     en50318: EN 50318:2002's reference catenary and pantograph at 250 and 300 km/h; forces in N
     over the two central spans, filtered at 20 Hz, and the largest steady-arm uplift there."""
     from .en50318 import format_checks, run_en50318
 
+    _quiet(quiet)
     cases, checks = run_en50318(overrides=_with_solver(overrides, solver))
     click.echo(json.dumps({"cases": cases}, indent=2) if as_json else format_checks(checks))
     if not all(check.passed for check in checks):
@@ -232,21 +244,87 @@ def validate(reference, as_json, solver, overrides):
               help='Print {"converged", "tolerance", "variations": [{"what", "from", "to", "pantographs"}]}.')
 @click.option("--solver", type=click.Choice(SOLVER_CHOICES), default=None, help="Override run.solver.")
 @_set_option
-def check(case_file, tolerance, as_json, solver, overrides):
+@_quiet_option
+def check(case_file, tolerance, as_json, solver, overrides, quiet):
     """Say whether a run is converged: rerun the case with half the element length, half dt and
     (modal) twice the mode cut-off, and judge each statistic's change (exit 1 if not converged)."""
     from .convergence import check_convergence, format_check
 
+    _quiet(quiet)
     case = load_case(case_file, _with_solver(overrides, solver))
+    say = None if quiet else (lambda text: click.echo(f"running: {text}", err=True))
     try:
-        report = check_convergence(case, tolerance=tolerance,
-                                   progress=lambda text: click.echo(f"running: {text}", err=True))
+        report = check_convergence(case, tolerance=tolerance, progress=say)
     except CaseError as err:  # a refinement beyond the budget, say: the file's key and the reason
         raise err.located(str(case_file)) from None
     click.echo(json.dumps({key: report[key] for key in ("converged", "tolerance", "variations")}, indent=2)
                if as_json else format_check(report))
     if not report["converged"]:
         sys.exit(1)
+
+
+@main.command("init")
+@click.option("--catenary", default="seed-ac-rigid", show_default=True,
+              help="A catenary preset (pantosim presets): a rigid or a flexible line.")
+@click.option("--pantograph", default=None, help="A pantograph preset (default: DSA380 on a rigid line, "
+              "EN50318-2002 on a flexible one).")
+@click.option("--pantographs", "count", type=click.IntRange(min=1), default=1, show_default=True,
+              help="How many pantographs.")
+@click.option("--speed-kmh", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Train speed, km/h (default: 140 on a rigid line, 300 on a flexible one).")
+@click.option("--spacing", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Between consecutive pantographs, m (default: 31 on a rigid line, 200 on a flexible one).")
+@click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the case here (never over an existing file); default: standard output.")
+def init(catenary, pantograph, count, speed_kmh, spacing, out_file):
+    """Write a commented starting case from named presets, e.g.
+    ``pantosim init --catenary ocr-hu2025-1 --pantograph DSA380 --pantographs 2 > line.toml``.
+
+    Every value is written out with its unit and meaning; the file validates as written."""
+    from ._atomic import write_atomic
+    from .starter import starting_case
+
+    text = starting_case(catenary, pantograph, count, speed_kmh, spacing)
+    if out_file is None:
+        click.echo(text, nl=False)
+        return
+    if out_file.exists() or out_file.is_symlink():
+        raise CaseError(f"{out_file} exists: init never writes over a file (give another --out)")
+    write_atomic(out_file, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    click.echo(f"wrote {out_file}", err=True)
+
+
+@main.command("plot")
+@click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--var", "variables", multiple=True, metavar="NAME",
+              help="A saved variable to draw (repeatable; see the output reference); default: the contact "
+                   "forces, as forces.png.")
+@click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The PNG to write (default: <run folder name>-forces.png or -<variables>.png here).")
+@click.option("--overwrite", is_flag=True, help="Replace --out if it exists.")
+def plot(run_dir, variables, out_file, overwrite):
+    """Draw a saved run again: its contact forces (as forces.png), or other saved variables."""
+    from .plots import run_picture, variables_picture
+    from .results import PICTURED, open_result
+
+    result = open_result(run_dir)
+    if not result.keeps_histories:
+        raise CaseError(f"{run_dir} kept no histories (output.histories = \"none\"): nothing to draw")
+    saved = set(result.dataset.data_vars)
+    wanted = list(variables) or list(PICTURED)
+    missing = [name for name in wanted if name not in saved and name != "position"]
+    if missing or "position" not in saved:
+        keys = ", ".join(missing or ["position"])
+        raise CaseError(f"{run_dir} did not keep {keys} (output.variables); it kept: {', '.join(sorted(saved))}",
+                        key="--var")
+    out_file = out_file or Path(f"{run_dir.resolve().name}-{'-'.join(variables) or 'forces'}.png")
+    if (out_file.exists() or out_file.is_symlink()) and not overwrite:
+        raise CaseError(f"{out_file} exists (give --overwrite to replace it, or another --out)")
+    if variables:
+        variables_picture(result, list(variables), out_file)
+    else:
+        run_picture(result, out_file)
+    click.echo(f"wrote {out_file}")
 
 
 @main.command("presets")
@@ -329,7 +407,7 @@ _scheduler_option = click.option("--scheduler", default=None, metavar="ADDRESS",
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), required=True)
 @_workers_option
 @_scheduler_option
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@_quiet_option
 def study(study_file, out_dir, workers, scheduler, quiet):
     """Run a sweep of cases; writes study.csv, study.nc, figures and report.html under --out."""
     from .study import load_study
@@ -342,7 +420,7 @@ def study(study_file, out_dir, workers, scheduler, quiet):
               show_default=True)
 @_workers_option
 @_scheduler_option
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@_quiet_option
 def paper(out_dir, workers, scheduler, quiet):
     """Reproduce the founding paper's study (80/140/200 km/h × 6/8/10 m, two pantographs)."""
     from importlib import resources

@@ -188,30 +188,85 @@ def span_curves(case, out_dir: Path) -> dict[str, Path]:
 FIGURES = {"span_curves": ("Analytical span curves (eqs. 7 and 8)", span_curves)}
 
 
-def run_picture(result, path: Path) -> None:
-    """The picture of a run (``pantosim run`` writes it as forces.png): each pantograph's
-    filtered contact force over its contact point's x, the analysis window and the line's
-    zones shaded, the supports marked along the bottom, with the mean force of each in the
-    legend. Written as PNG at ``path`` (the run's staging folder: it is swapped in whole)."""
-    ds, summary = result.dataset, result.summary
+def _stat_label(name: str, stats: dict) -> str:
+    if stats.get("mean") is None:
+        return name
+    return (f"{name}: Fm {stats['mean']:.1f} N, σ {stats['std']:.1f} N, max {stats['max']:.0f} N, "
+            f"min {stats['min']:.0f} N, loss {stats['contact_loss_pct']:.2f} %")
+
+
+def _mark_line(ax, ds: xr.Dataset, summary: dict) -> None:
+    """The analysis window and the zones shaded, the sections' starts as dashed lines, the
+    supports as ticks along the bottom."""
     x0, x1 = summary["run"]["window_m"]
-    fig, ax = plt.subplots(figsize=(10, 3.6), layout="constrained")
-    for stats in summary["pantographs"]:
-        name = stats["name"]
-        x = ds.position.sel(pantograph=name).values
-        mean = "" if stats["mean"] is None else f" (Fm {stats['mean']:.1f} N, σ {stats['std']:.1f} N)"
-        ax.plot(x, ds.contact_force_filtered.sel(pantograph=name).values, lw=0.7, label=f"{name}{mean}")
-    ax.axvspan(x0, x1, color="C0", alpha=0.06, lw=0, label="analysis window")
+    ax.axvspan(x0, x1, color="C0", alpha=0.05, lw=0, label="analysis window")
     for k, zone in enumerate(summary.get("zones", [])):
         ax.axvspan(zone["start"], zone["end"], color="C2", alpha=0.18, lw=0, label="zones" if k == 0 else None)
+    if "section" in ds.coords and ds.sizes.get("section", 0) > 1:
+        for k, start in enumerate(ds.section.values):
+            ax.axvline(start, color="C3", ls="--", lw=0.8, label="section starts" if k == 0 else None)
     supports = ds.support.values
-    ax.plot(supports, np.zeros(len(supports)), "k|", ms=8, label="supports")
-    ax.set_xlabel("contact point x (m)")
-    ax.set_ylabel("contact force, filtered (N)")
-    ax.set_ylim(bottom=0)
-    ax.set_title(summary.get("title") or "contact force along the line", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.plot(supports, np.zeros(len(supports)), "k|", ms=8, label="supports", clip_on=False)
+
+
+def run_picture(result, path: Path) -> None:
+    """The picture of a run (``pantosim run`` writes it as forces.png): one panel per
+    pantograph with its raw and filtered contact force over its contact point's x, its
+    statistics in the legend; the analysis window and the zones shaded, the sections' starts
+    dashed, the supports as ticks. Written as PNG at ``path`` (atomically)."""
+    ds, summary = result.dataset, result.summary
+    stats = {entry["name"]: entry for entry in summary["pantographs"]}
+    names = [str(name) for name in ds.pantograph.values]
+    fig, axes = plt.subplots(len(names), 1, figsize=(10, 1.0 + 2.6 * len(names)), sharex=True, squeeze=False,
+                             layout="constrained")
+    for ax, name in zip(axes[:, 0], names):
+        x = ds.position.sel(pantograph=name).values
+        if "contact_force" in ds:
+            ax.plot(x, ds.contact_force.sel(pantograph=name).values, lw=0.5, color="0.65", label="raw")
+        ax.plot(x, ds.contact_force_filtered.sel(pantograph=name).values, lw=0.9, color="C1",
+                label=f"filtered ({ds.attrs.get('filter_hz', 20):g} Hz)")
+        _mark_line(ax, ds, summary)
+        ax.set_ylabel("contact force (N)")
+        ax.set_ylim(bottom=0)
+        ax.set_title(_stat_label(name, stats.get(name, {})), fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="upper right", ncols=3)
+    axes[-1, 0].set_xlabel("contact point x (m)")
+    fig.suptitle(summary.get("title") or "contact force along the line", fontsize=10)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+    plt.close(fig)
+
+
+def variables_picture(result, variables: list[str], path: Path) -> None:
+    """Saved variables of a run, one panel each: a pantograph's variable over its contact
+    point's x, a probe's displacement over time, the supports' largest uplift over x."""
+    ds, summary = result.dataset, result.summary
+    fig, axes = plt.subplots(len(variables), 1, figsize=(10, 1.0 + 2.6 * len(variables)), squeeze=False,
+                             layout="constrained")
+    for ax, name in zip(axes[:, 0], variables):
+        data = ds[name]
+        unit = data.attrs.get("units", "")
+        if "pantograph" in data.dims and "time" in data.dims:
+            for panto in ds.pantograph.values:
+                ax.plot(ds.position.sel(pantograph=panto).values, data.sel(pantograph=panto).values, lw=0.8,
+                        label=str(panto))
+            ax.set_xlabel("contact point x (m)")
+            _mark_line(ax, ds, summary)
+        elif "probe" in data.dims:
+            for probe in ds.probe.values:
+                ax.plot(ds.time.values, data.sel(probe=probe).values, lw=0.8, label=f"probe at {probe:g} m")
+            ax.set_xlabel("time (s)")
+        elif "support" in data.dims:
+            ax.plot(ds.support.values, data.values, "o-", ms=2, lw=0.6, label=name)
+            ax.set_xlabel("support x (m)")
+        else:
+            ax.plot(ds.time.values, data.values, lw=0.8, label=name)
+            ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"{name} ({unit})" if unit else name, fontsize=8)
+        ax.set_title(data.attrs.get("long_name", name), fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle(summary.get("title") or "", fontsize=10)
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
     plt.close(fig)
 

@@ -155,7 +155,7 @@ class Run(StrictModel):
     dt: PositiveFloat = 1e-4
     """[s] Time step."""
     solver: Literal[SOLVER_CHOICES] = "auto"
-    """"auto" (modal, unless a bar is too long for it), "modal", "direct" or "direct-dense"."""
+    """"auto" (the modal solver, unless one bar is too long for it: then the direct one), "modal" or "direct"."""
     integrator: Literal["newmark", "hht"] = "newmark"
     """"newmark" (average acceleration, no numerical damping) or "hht" (Hilber–Hughes–Taylor α)."""
     hht_alpha: Annotated[FiniteFloat, Field(ge=-1.0 / 3.0, le=0.0)] = -0.05

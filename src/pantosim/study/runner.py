@@ -339,9 +339,12 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 
 def _run_on_dask(address: str, todo: list[StudyCase], out: Path, record) -> None:
-    from distributed import Client
-    from distributed import as_completed as dask_completed
-
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise CaseError("a study on a Dask cluster needs Dask distributed: pip install 'pantosim[dask]'",
+                        key="scheduler") from None
     try:
         client = Client(address, timeout="20s")
     except (OSError, TimeoutError) as err:
