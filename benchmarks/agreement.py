@@ -1,7 +1,7 @@
 """Modal against direct solver: the worst relative difference of the filtered contact-force
 statistics (mean, σ, max) over the pantographs, at close spacing and with several pantographs.
 
-The setting is that of tests/test_modal.py (8 spans of 8 m of the ocr-hu2025-1 bar with the Π
+The setting is that of tests/unit/solvers/test_modal.py (8 spans of 8 m of the ocr-hu2025-1 bar with the Π
 suspension, gravity, wear and support deviations, DSA380 heads, 200 km/h, dt 2e-4 s), whose
 tolerances are set from these figures.
 

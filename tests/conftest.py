@@ -7,6 +7,7 @@ import copy
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -18,6 +19,35 @@ if "PANTOSIM_TEST_SESSION_CACHE" not in os.environ:
     _folder = tempfile.mkdtemp(prefix="pantosim-cache-")
     os.environ["PANTOSIM_CACHE"] = os.environ["PANTOSIM_TEST_SESSION_CACHE"] = _folder
     atexit.register(shutil.rmtree, _folder, ignore_errors=True)
+
+TESTS = Path(__file__).resolve().parent  # this folder, importable as the tests' helpers
+ROOT = TESTS.parent  # the repository
+EXAMPLES = ROOT / "examples"
+
+# a small valid case file: two DSA380 on four spans of the seed-ac-rigid bar, one probe
+VALID = """
+title = "small"
+[catenary]
+preset = "seed-ac-rigid"
+n_spans = 4
+element_length = 0.4
+
+[[pantographs]]
+preset = "DSA380"
+uplift = { static = 90.0, aero = 0.00097 }
+
+[[pantographs]]
+preset = "DSA380"
+offset = -9.0
+uplift = { static = 90.0 }
+
+[run]
+speed_kmh = 100.0
+dt = 5e-4
+skip_spans = 1
+probes = [16.0]
+"""
+
 
 BAR = {"bending_stiffness": 1.7e5, "mass_per_length": 8.1}  # ocr-hu2025-1 bar
 

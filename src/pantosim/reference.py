@@ -150,11 +150,13 @@ def study_keys() -> list[Key]:
     return _Walker(schema).keys(schema, "")
 
 
-def _table(keys: list[Key]) -> list[str]:
-    lines = ["| key | type | unit | default | bounds | meaning |", "|---|---|---|---|---|---|"]
+def _entries(keys: list[Key]) -> list[str]:
+    """A definition list: the key with its type, unit, default and bounds, then its meaning."""
+    lines = []
     for key in keys:
-        cells = [f"`{key.key}`", key.kind, key.unit, f"`{key.default}`", key.bounds, key.text]
-        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
+        facts = [f"*{key.kind}*", key.unit and f"{key.unit}",
+                 "required" if key.default == "required" else f"default `{key.default}`", key.bounds]
+        lines += [f"`{key.key}` · " + " · ".join(fact for fact in facts if fact), f": {key.text or '—'}", ""]
     return lines
 
 
@@ -175,13 +177,13 @@ def case_file_page() -> str:
         "key's name says otherwise (`speed_kmh`, `frequency_hz`, `phase_deg`).",
         "",
     ]
-    shared = [key for key in case_keys("rigid") if not key.key.startswith("catenary")]
-    lines += ["## The pantographs, the contact, the run and the outputs", "", *_table(shared), ""]
+    shared = [key for key in case_keys("rigid") if not key.key.startswith("catenary.")]
+    lines += ["## The pantographs, the contact, the run and the outputs", "", *_entries(shared), ""]
     for name in TYPES:
         keys = [key for key in case_keys(name) if key.key.startswith("catenary.")]
-        lines += [f"## `[catenary]` with `type = \"{name}\"`", "", *_table(keys), ""]
+        lines += [f"## `[catenary]` with `type = \"{name}\"`", "", *_entries(keys), ""]
     lines += ["## Study files", "", "A study file's `base` is a case (a path, or an inline table with",
-              "the keys above); `sweep` keys are dotted case keys.", "", *_table(study_keys()), ""]
+              "the keys above); `sweep` keys are dotted case keys.", "", *_entries(study_keys()), ""]
     return "\n".join(lines)
 
 

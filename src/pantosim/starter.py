@@ -5,6 +5,7 @@ written."""
 
 from __future__ import annotations
 
+import math
 import textwrap
 from typing import Any
 
@@ -67,11 +68,18 @@ def starting_case(catenary: str, pantograph: str | None = None, count: int = 1,
                       *(entry(f"{prefix}{name}.", k, v) for k, v in inner.items())]
         return lines
 
+    # a train longer than the line allows would never bring every pantograph into the window
+    needed = math.ceil(spacing * (count - 1) / line["span"]) + 2 * defaults["run"]["skip_spans"] + 2
+    lengthened = needed > line["n_spans"]
+    if lengthened:
+        line["n_spans"] = needed
     citation = " ".join(line.pop("citation").split())
     line.pop("name")
     out = [f"# A {kind} line from the {catenary!r} preset, run by {count} {head['name']} pantograph"
            f"{'s' if count > 1 else ''}; written by `pantosim init`.",
            "# Every value below may be edited; a key left out takes its default (the case-file reference).",
+           *([f"# n_spans is {line['n_spans']}, more than the preset's, so that every pantograph runs through "
+              "the analysis window."] if lengthened else []),
            *textwrap.wrap(f"{catenary}: {citation}", 96, initial_indent="# ", subsequent_indent="#   "),
            *textwrap.wrap(f"{head['name']}: {' '.join(head['citation'].split())}", 96, initial_indent="# ",
                           subsequent_indent="#   "),

@@ -153,7 +153,7 @@ class Run(StrictModel):
     speed_profile: Annotated[list[tuple[FiniteFloat, Speed]], Field(min_length=1)] | None = None
     """[m, km/h] Rows of [x, speed] instead of a constant speed, linear in x between rows."""
     dt: PositiveFloat = 1e-4
-    """[s] Time step."""
+    """[s] The fixed time step of the integration."""
     solver: Literal[SOLVER_CHOICES] = "auto"
     """"auto" (the modal solver, unless one bar is too long for it: then the direct one), "modal" or "direct"."""
     integrator: Literal["newmark", "hht"] = "newmark"

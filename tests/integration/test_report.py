@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from test_study import _base_dict
 
 from pantosim.paper import paper_agreement, paper_verdict
@@ -81,7 +82,7 @@ def test_report_renders_with_figures_in_headless_chromium(finished, tmp_path):
 
 
 def test_packaged_paper_case_is_the_example():
-    root = Path(__file__).parent.parent
+    root = ROOT
     packaged = root / "src" / "pantosim" / "data"
     assert (packaged / "paper_case.toml").read_text() == (root / "examples" / "paper.toml").read_text()
     study = (root / "examples" / "paper_study.toml").read_text().replace('"paper.toml"', '"paper_case.toml"')

@@ -5,31 +5,9 @@ import json
 import pytest
 import xarray as xr
 from click.testing import CliRunner
+from conftest import VALID
 
 from pantosim.cli import main
-
-VALID = """
-title = "small"
-[catenary]
-preset = "seed-ac-rigid"
-n_spans = 4
-element_length = 0.4
-
-[[pantographs]]
-preset = "DSA380"
-uplift = { static = 90.0, aero = 0.00097 }
-
-[[pantographs]]
-preset = "DSA380"
-offset = -9.0
-uplift = { static = 90.0 }
-
-[run]
-speed_kmh = 100.0
-dt = 5e-4
-skip_spans = 1
-probes = [16.0]
-"""
 
 
 def invoke(*args):

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import BAR, make_case
+from conftest import BAR, TESTS, make_case
 
 from pantosim import simulate
 
@@ -107,7 +107,7 @@ def test_results_converge_as_the_cutoff_rises():
 
 KERNEL_CHECK = r"""
 import json, sys
-sys.path.insert(0, sys.argv[1])
+sys.path[:0] = sys.argv[1:]  # the tests' folder (conftest) and this file's
 from conftest import make_case, BAR
 from test_modal import line, pair
 from pantosim import simulate
@@ -120,7 +120,7 @@ print(json.dumps({"force": ds.contact_force.values.tolist(), "probe": ds.probe_d
 
 def _kernel_run(disable_jit: bool) -> dict:
     env = dict(os.environ, NUMBA_DISABLE_JIT="1" if disable_jit else "0")
-    out = subprocess.run([sys.executable, "-c", KERNEL_CHECK, os.path.dirname(__file__)], env=env,
+    out = subprocess.run([sys.executable, "-c", KERNEL_CHECK, str(TESTS), os.path.dirname(__file__)], env=env,
                          capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
 

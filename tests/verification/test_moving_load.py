@@ -5,22 +5,10 @@ import pytest
 from conftest import BAR, make_case, single_span
 
 from pantosim import Simulator, simulate
+from pantosim.analytical import moving_force_deflection
 
 P = 1000.0  # N, upward
 L = 8.0
-
-
-def fryba_midspan(t, speed, terms=400):
-    """Frýba (Vibration of Solids and Structures under Moving Loads, 1972, §1.2): undamped
-    simply supported beam from rest, force P entering at x = 0 with speed c:
-    w(x,t) = Σ_j 2P/(μL) · [sin Ω_j t − (Ω_j/ω_j) sin ω_j t] / (ω_j² − Ω_j²) · sin(jπx/L),
-    with ω_j = (jπ/L)² √(EI/μ) and Ω_j = jπc/L."""
-    mu, ei = BAR["mass_per_length"], BAR["bending_stiffness"]
-    j = np.arange(1, terms + 1)[:, None]
-    omega = (j * np.pi / L) ** 2 * np.sqrt(ei / mu)
-    big = j * np.pi * speed / L
-    q = 2 * P / (mu * L) * (np.sin(big * t) - big / omega * np.sin(omega * t)) / (omega**2 - big**2)
-    return (q * np.sin(j * np.pi / 2)).sum(axis=0)
 
 
 @pytest.mark.parametrize("speed_ratio", [0.3, 0.7])
@@ -31,7 +19,8 @@ def test_moving_force_matches_frybas_series(speed_ratio):
                      {"speed_kmh": speed * 3.6, "dt": 2e-5, "skip_spans": 0, "probes": [L / 2]})
     result = simulate(case)
     w = result.dataset.probe_displacement.sel(probe=L / 2).values
-    exact = fryba_midspan(result.dataset.time.values, speed)
+    exact = moving_force_deflection(L / 2, result.dataset.time.values, speed, P, L, BAR["bending_stiffness"],
+                                    BAR["mass_per_length"])  # the force pushes up: w is z
     peak = np.abs(exact).max()
     assert np.abs(w - exact).max() < 0.01 * peak
 

@@ -9,9 +9,9 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from conftest import VALID
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_cli import VALID
 
 from pantosim import CaseError, SimulationDiverged, case_from_dict, load_case, simulate
 from pantosim.plan import footprint

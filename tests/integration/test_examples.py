@@ -1,18 +1,18 @@
 """Every example case runs (shortened where it is long) and gives physically sound results."""
 
 import tomllib
-from pathlib import Path
 
 import pytest
+from conftest import EXAMPLES
 
 from pantosim import load_case, simulate
 from pantosim.study import load_study, run_study, table_rows
 from pantosim.study.finish import finish_study
 
-ALL = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+ALL = sorted(EXAMPLES.glob("*.toml"))
 STUDIES = [p for p in ALL if "sweep" in tomllib.loads(p.read_text())]
 SPAN_STUDIES = [p for p in STUDIES if "catenary.span" in tomllib.loads(p.read_text())["sweep"]]
-EXAMPLES = [p for p in ALL if p not in STUDIES]
+CASES = [p for p in ALL if p not in STUDIES]
 SHORTEN = ["catenary.element_length=0.2", "run.dt=2e-4"]  # a rigid line's (wires keep their 0.5 m: a smoke test)
 
 
@@ -20,7 +20,7 @@ def shortened(case) -> list[str]:
     return SHORTEN if case.catenary.type == "rigid" else ["run.dt=2e-4"]
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", CASES, ids=lambda p: p.name)
 def test_example_runs(path):
     case = load_case(path)
     start, _ = case.travel
@@ -39,7 +39,7 @@ def test_example_runs(path):
 
 
 def test_paper_example_is_the_papers_setting():
-    case = load_case(Path(__file__).parent.parent / "examples" / "paper.toml")
+    case = load_case(EXAMPLES / "paper.toml")
     assert case.catenary.suspension.mass == 25.68 and case.catenary.suspension.stiffness == 3.78e7
     assert [p.offset for p in case.pantographs] == [0.0, -31.0]
     assert [len(p.masses) for p in case.pantographs] == [3, 3]
@@ -74,7 +74,7 @@ def test_example_study_runs(path, tmp_path):
 
 
 def test_line_example_hands_the_heads_from_bar_to_bar():
-    path = Path(__file__).parent.parent / "examples" / "line.toml"
+    path = EXAMPLES / "line.toml"
     case = load_case(path, SHORTEN + ["run.end=280.0"])  # through the first overlap, [224, 240] m
     result = simulate(case)
     ds = result.dataset

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import EXAMPLES
 from test_cli import VALID, invoke, replace
 
 from pantosim import load_case, simulate
@@ -57,11 +58,10 @@ def test_every_element_length_of_a_line_is_refined():
 
 def test_portal_refines_each_stretch():
     import tomllib
-    from pathlib import Path
 
     from pantosim import case_from_dict
 
-    data = tomllib.loads((Path(__file__).parents[1] / "examples" / "portal.toml").read_text())
+    data = tomllib.loads((EXAMPLES / "portal.toml").read_text())
     overrides = refinements(case_from_dict(data), "direct")[0][3]
     assert set(overrides) == {"catenary.flexible.element_length", "catenary.rigid.element_length",
                               "catenary.transition.element_length"}

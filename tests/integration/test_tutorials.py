@@ -11,9 +11,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
-TUTORIALS = sorted((ROOT / "docs" / "tutorials").glob("*.md"))
+TUTORIALS = sorted(page for page in (ROOT / "docs" / "tutorials").glob("*.md") if page.stem != "index")
 BLOCK = re.compile(r"^```(\w+)\n(.*?)^```$", re.MULTILINE | re.DOTALL)
 
 
@@ -55,3 +55,23 @@ def test_every_tutorial_has_something_to_run_and_to_check():
 @pytest.mark.parametrize("page", TUTORIALS, ids=lambda p: p.stem)
 def test_tutorial_runs_as_written(page, tmp_path):
     run_page(page, tmp_path)
+
+
+@pytest.mark.slow
+def test_the_readmes_case_and_python_work_as_written(tmp_path):
+    """The README's ten-line case runs with ``pantosim run``, and its Python example runs."""
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    found = dict(blocks(ROOT / "README.md"))
+    (tmp_path / "line.toml").write_text(found["toml"], encoding="utf-8")
+    done = subprocess.run([Path(sys.executable).parent / "pantosim", "run", "line.toml", "--quiet"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "results" / "line" / "forces.png").exists()
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        namespace: dict = {}
+        exec(compile(found["python"], "README.md:python", "exec"), namespace)  # noqa: S102
+    finally:
+        os.chdir(cwd)
+    assert namespace["result"].success and 120 < namespace["leading"]["mean"] < 140  # F0 of the paper's law at 200
