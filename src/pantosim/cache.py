@@ -17,11 +17,9 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import logging
 import os
 import re
 import stat
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -29,9 +27,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._atomic import write_atomic
+from ._notes import noted
 
-LOG = logging.getLogger(__name__)  # the command line shows its INFO lines
-SLOW_SECONDS = 1.0  # a computation that took longer is said, with where later runs find it
 MEMORY_SIZE = 8  # entries kept in memory (a sweep over speed or tolerances reuses them)
 DISK_LIMIT = 2**30  # bytes of cache files kept on disk
 FORMAT = "4"  # bump when the meaning of a cached value changes (4: files tagged as ours)
@@ -86,24 +83,23 @@ def cache_dir() -> Path | None:
 
 
 def cached(key: tuple, compute: Callable[[], tuple[np.ndarray, ...]],
-           check: Callable[[tuple[np.ndarray, ...]], bool] | None = None) -> tuple[np.ndarray, ...]:
+           check: Callable[[tuple[np.ndarray, ...]], bool] | None = None,
+           what: str | None = None) -> tuple[np.ndarray, ...]:
     """``compute()`` (a tuple of arrays), memoised under ``key`` in memory and on disk. A value
     read from disk is used only if ``check(value)`` holds (when given); else it is computed
-    again and the file replaced. Treat the returned arrays as read-only."""
+    again and the file replaced. A slow computation is announced as ``what`` (default: the
+    key's first element). Treat the returned arrays as read-only."""
     value = _MEMORY.pop(key, None)
     if value is None:
         value = _from_disk(key)
         if value is not None and check is not None and not _holds(check, value):
             value = None
     if value is None:
-        started = time.perf_counter()
-        value = tuple(compute())
+        folder = cache_dir()
+        later = f"; later runs read it from the cache ({folder})" if folder else " (the disk cache is off)"
+        with noted(what or f"the {key[0]}", afterwards=later):
+            value = tuple(compute())
         _to_disk(key, value)
-        took = time.perf_counter() - started
-        if took > SLOW_SECONDS:
-            folder = cache_dir()
-            later = f"later runs read it from the cache ({folder})" if folder else "the disk cache is off"
-            LOG.info("computed the %s in %.1f s; %s", key[0], took, later)
     value = tuple(np.ascontiguousarray(v) for v in value)  # the kernel reads rows: C order, copied once
     while len(_MEMORY) >= MEMORY_SIZE:
         _MEMORY.pop(next(iter(_MEMORY)))

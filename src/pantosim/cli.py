@@ -6,6 +6,7 @@ import json
 import logging
 import signal
 import sys
+import threading
 from pathlib import Path
 
 import click
@@ -53,10 +54,36 @@ def _interrupt(signum, frame):
 
 
 class _Notes(logging.Handler):
-    """The engine's INFO lines (a cold eigensolution, say) on the current stderr as ``note: ...``."""
+    """The engine's INFO lines (a cold eigensolution, say) on the current stderr as ``note: ...``;
+    on a terminal, a line that says what is being computed (it ends in "...") spins until the next."""
+
+    FRAMES = "|/-\\"
+
+    def __init__(self):
+        super().__init__()
+        self._spinning: tuple[threading.Event, threading.Thread] | None = None
 
     def emit(self, record: logging.LogRecord) -> None:
-        click.echo(f"note: {record.getMessage()}", err=True)
+        text = f"note: {record.getMessage()}"
+        if self._spinning is not None:
+            stop, spinner = self._spinning
+            stop.set()
+            spinner.join(timeout=1.0)
+            self._spinning = None
+            click.echo("", err=True)
+        if text.endswith(" ...") and sys.stderr.isatty():
+            stop = threading.Event()
+            spinner = threading.Thread(target=self._spin, args=(text, stop), daemon=True)
+            self._spinning = (stop, spinner)
+            spinner.start()
+        else:
+            click.echo(text, err=True)
+
+    def _spin(self, text: str, stop: threading.Event) -> None:
+        frame = 0
+        while not stop.wait(0.0 if frame == 0 else 0.25):
+            click.echo(f"\r{text} {self.FRAMES[frame % len(self.FRAMES)]}", err=True, nl=False)
+            frame += 1
 
 
 def _quiet(quiet: bool) -> None:

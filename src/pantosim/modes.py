@@ -2,20 +2,16 @@
 
 from __future__ import annotations
 
-import logging
-import time
-
 import numpy as np
 import scipy.linalg
 from scipy.sparse.linalg import eigsh
 
-from .cache import cache_dir, cached, fingerprint
+from .cache import cached, fingerprint
 from .linalg import BandedCholesky
 
 DENSE_LIMIT = 800  # below this many DOFs a dense eigensolver is quicker and exact
 DENSE_CUTOFF_LIMIT = 6000  # up to this many DOFs, a catenary of wires gets its modes from one dense solve
 FIRST_BATCH = 32
-LOG = logging.getLogger(__name__)  # the command line shows its INFO lines: a cold set-up is not silent
 
 
 def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | None = None):
@@ -28,7 +24,9 @@ def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | Non
     if (count is None) == (cutoff_hz is None):
         raise ValueError("give either count or cutoff_hz")
     key = ("modes", fingerprint(catenary.stiffness, catenary.mass), count, cutoff_hz)
-    return cached(key, lambda: _compute(catenary, count, cutoff_hz),
+    wanted = f"{count} modes" if count is not None else f"modes up to {cutoff_hz:g} Hz"
+    return cached(key, lambda: _compute(catenary, count, cutoff_hz), what=f"the {wanted} of a model of "
+                  f"{catenary.stiffness.shape[0]} DOFs",
                   check=lambda value: modes_hold(catenary, *value, count=count, cutoff_hz=cutoff_hz))
 
 
@@ -61,16 +59,7 @@ def modes_hold(catenary, freqs, shapes, *, count=None, cutoff_hz=None) -> bool:
 
 
 def _compute(catenary, count, cutoff_hz):
-    n = catenary.stiffness.shape[0]
-    if n <= DENSE_LIMIT:  # a fraction of a second: nothing to announce
-        return _solve(catenary, count, cutoff_hz)
-    wanted = f"{count} modes" if count is not None else f"the modes up to {cutoff_hz:g} Hz"
-    kept = "; kept in the cache for later runs" if cache_dir() is not None else ""
-    LOG.info("computing %s of a model of %d DOFs%s ...", wanted, n, kept)
-    started = time.perf_counter()
-    freqs, shapes = _solve(catenary, count, cutoff_hz)
-    LOG.info("%d modes in %.1f s", len(freqs), time.perf_counter() - started)
-    return freqs, shapes
+    return _solve(catenary, count, cutoff_hz)
 
 
 def _solve(catenary, count, cutoff_hz):

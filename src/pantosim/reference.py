@@ -199,7 +199,25 @@ def output_page() -> str:
     for name, meaning in DESCRIPTIONS.items():
         optional = "yes" if name in OUTPUT_VARIABLES else "coordinate"
         lines.append(f"| `{name}` | {UNITS[name] or '—'} | {meaning} | {optional} |")
+    lines += ["", "## summary.json", "",
+              "| key | what it holds |", "|---|---|",
+              *(f"| `{key}` | {text} |" for key, text in SUMMARY_KEYS.items())]
     return "\n".join(lines) + "\n"
+
+
+SUMMARY_KEYS = {
+    "pantographs": "per pantograph, over the analysis window: `mean`, `std`, `stat_max` (Fm + 3σ), `stat_min` "
+                   "(Fm − 3σ), `max`, `min` (N, filtered) and `contact_loss_pct` (%, unfiltered)",
+    "zones": "the same statistics per zone (the line's overlaps, joints and portal stretches, then `run.zones`)",
+    "support_uplift_max": "the largest upward displacement of a support in the window, m",
+    "run": "the run's facts: `steps`, `dt` (s), `simulated_time_s`, `wall_time_s`, `solver`, `window_m`, "
+           "`speed_kmh_range`, `complete` (whether it reached run.end), the catenary's description, and "
+           "`counters`: `active_set_solves`, `max_rows_in_contact` and `contact_losses` per pantograph",
+    "citations": "the source of every preset used, by the key it fills (`catenary`, `pantographs.<name>`)",
+    "warnings": "what the checks before the run warned about",
+    "case_id": "a hash of the resolved case (a study names its cases by it)",
+    "units": "the units of the numbers above",
+}
 
 
 def presets_page() -> str:

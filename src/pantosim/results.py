@@ -101,9 +101,20 @@ class Result:
     def message(self) -> str:
         """What happened, in one line."""
         run = self.summary["run"]
+        counted = run.get("counters", {})
+        solves = f", {counted['active_set_solves']} active-set solves" if "active_set_solves" in counted else ""
         done = (f"{run['steps']} steps of {run['dt']:g} s ({run['simulated_time_s']:.3f} s simulated, "
-                f"{run['wall_time_s']:.2f} s wall, {run['solver']} solver)")
+                f"{run['wall_time_s']:.2f} s wall, {run['solver']} solver{solves})")
         return f"the run reached its end: {done}" if self.success else f"a part of the run, before its end: {done}"
+
+    @property
+    def counters(self) -> dict:
+        """What the run counted, as summary.json's ``run.counters`` has it: ``active_set_solves``
+        (solves of the contact rows' gap system, the static start's included: one per step with
+        contact rows, plus one per flip of the active set), ``max_rows_in_contact`` (the most
+        collector strips touching a wire at one step, over the run) and ``contact_losses`` (per
+        pantograph, how often its force fell to zero in the analysis window)."""
+        return dict(self.summary["run"].get("counters", {}))
 
     @property
     def citations(self) -> dict[str, str]:
@@ -192,6 +203,17 @@ def chunk_forces(system: System, outputs: ChunkOutputs, speed: np.ndarray) -> tu
     return row_force, force
 
 
+def contact_losses(force: np.ndarray, reached: np.ndarray, start: float, end: float) -> int:
+    """How many times a pantograph's contact force (n,) falls to zero while its contact point
+    is in [start, end] (a loss under way as it enters counts once)."""
+    first = np.searchsorted(reached, start, side="left")
+    stop = np.searchsorted(reached, end, side="right")
+    touching = force[first:stop] > 0.0
+    if not len(touching):
+        return 0
+    return int(np.count_nonzero(touching[:-1] & ~touching[1:]) + (not touching[0]))
+
+
 def make_result(system: System, history: History, support_max: np.ndarray, *, solver: str, wall_time: float,
                 extra_run: dict | None = None) -> Result:
     """Assemble the summary of the steps in ``history``, and their Dataset if it kept the
@@ -207,10 +229,12 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
     bounds = [(x0, x1)] + [(zone.start, zone.end) for zone in case.zones]
     filtered = None if out is None else np.empty(force.shape)  # kept for the Dataset
     per_pantograph = []  # statistics over the window, then each zone; one pantograph at a time
+    losses = {}
     for row, panto in enumerate(case.pantographs):
         smooth = lowpass(force[row], system.dt, case.run.filter_hz) if n_steps > 3 * 4 * 3 else force[row].copy()
         reached = np.maximum.accumulate(train_x + panto.offset)  # the train only moves forward (to rounding)
         per_pantograph.append([_statistics(force[row], smooth, reached, start, end) for start, end in bounds])
+        losses[panto.name] = contact_losses(force[row], reached, x0, x1)
         if filtered is not None:
             filtered[row] = smooth
     pantographs = [{"name": name, "model": panto.model, **stats[0]}
@@ -235,6 +259,7 @@ def make_result(system: System, history: History, support_max: np.ndarray, *, so
         "catenary": system.catenary.describe(),
         **(extra_run or {}),
     }
+    run["counters"] = {**run.get("counters", {}), "contact_losses": losses}
     uplift = support_max[support_window]
     summary = {
         "title": case.title,

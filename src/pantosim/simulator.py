@@ -28,6 +28,7 @@ import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError
 from scipy.sparse.linalg import ArpackError, ArpackNoConvergence
 
+from ._notes import noted
 from .case import Case, FiniteFloat, Speed
 from .case.schema import CarBodyHeight
 from .errors import CaseError, SimulationDiverged
@@ -60,6 +61,7 @@ class SimulatorState:
     trajectory: Trajectory
     bases: tuple
     n_steps: int
+    max_rows_in_contact: int = 0
 
 
 MAX_BASE_VELOCITY = 50.0  # m/s vertical: far beyond any car body's motion
@@ -131,7 +133,8 @@ class Simulator:
         self._bases: list[BaseMotion] = self.system.base_motions()
         self.n_steps = self.system.planned_steps(self._trajectory)
         self._stepper = get_solver(self.solver_name).Stepper(self.system, from_case(case.run))
-        heights, uplifts = working_heights(self.system, self._trajectory, self.n_steps, self._stepper.static_rise)
+        with noted("the working heights along the run"):
+            heights, uplifts = working_heights(self.system, self._trajectory, self.n_steps, self._stepper.static_rise)
         self.system.set_working_heights(heights, uplifts)
         if not (np.isfinite(heights).all() and np.isfinite(self.system.rest).all()):
             raise FloatingPointError("the static working heights are not finite")
@@ -139,6 +142,7 @@ class Simulator:
     def _start(self) -> None:
         """Step 0: the static equilibrium under the inputs as they stand."""
         self._history = History(keep_outputs=self.case.output.histories == "full")
+        self._max_rows = 0  # the most moving rows in contact at one step so far
         first = self._chunk(0, 1)
         self._record(first, self._stepper.start(first))
         self._step = 0
@@ -222,13 +226,15 @@ class Simulator:
         """Keep a chunk's steps in the history, stopping where the run has run away."""
         row_force, force = chunk_forces(self.system, outputs, chunk.speed)
         check_chunk(self.system, chunk, row_force, outputs)
+        touching = np.count_nonzero(row_force[:, :self.system.rows.moving] > 0.0, axis=1)
+        self._max_rows = max(self._max_rows, int(touching.max(initial=0)))
         self._history.append(chunk.first, chunk.train_x, chunk.speed, force, outputs)
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> SimulatorState:
         """A copy of the full dynamic state, to restore with ``set_state``."""
         return SimulatorState(self._identity, self._step, self._stepper.get_state(), self._trajectory,
-                              tuple(self._bases), self.n_steps)
+                              tuple(self._bases), self.n_steps, self._max_rows)
 
     def set_state(self, state: SimulatorState) -> None:
         """Go back (or forward) to a state from this simulator's ``get_state``; the history after
@@ -243,12 +249,15 @@ class Simulator:
         self._stepper.set_state(copy.deepcopy(state.solver_state))
         self._trajectory, self._bases, self.n_steps = state.trajectory, list(state.bases), state.n_steps
         self._step = state.step
+        self._max_rows = state.max_rows_in_contact
         self._history.truncate(state.step + 1)
 
     # ------------------------------------------------------------------ results
     def result(self):
         """The Result of every step run so far."""
-        info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall, "complete": self.done}
+        info = {**self._stepper.info, "wall_setup_and_steps_s": self._wall, "complete": self.done,
+                "counters": {"active_set_solves": self._stepper.active_set_solves,
+                             "max_rows_in_contact": self._max_rows}}
         result = make_result(self.system, self._history, self._stepper.support_max, solver=self.solver_name,
                              wall_time=self._wall, extra_run=info)
         result.summary["warnings"] = list(self.warnings)

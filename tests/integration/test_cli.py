@@ -174,12 +174,13 @@ def test_zones_show_in_the_table_and_the_summary(tmp_case, tmp_path):
 
 def test_a_cold_eigensolution_is_announced_not_silent(tmp_case, monkeypatch):
     monkeypatch.setenv("PANTOSIM_CACHE", "off")
-    from pantosim import cache
+    from pantosim import _notes, cache
 
     monkeypatch.setattr(cache, "_MEMORY", {})
-    path = tmp_case(replace("n_spans = 4", "n_spans = 40"))  # 1 602 DOFs: past the dense limit
+    monkeypatch.setattr(_notes, "SLOW_SECONDS", 0.0)  # this machine may be quicker than a second
+    path = tmp_case(replace("n_spans = 4", "n_spans = 40"))  # 1 602 DOFs
     result = invoke("modes", path, "--count", "3")
     assert result.exit_code == 0, result.output
-    assert "note: computing 3 modes of a model of 1602 DOFs ..." in result.stderr
-    assert "note: 3 modes in" in result.stderr
+    assert "note: computed the 3 modes of a model of 1602 DOFs in" in result.stderr
+    assert "(the disk cache is off)" in result.stderr
     assert "   1 " in result.stdout  # the frequencies themselves stay on stdout

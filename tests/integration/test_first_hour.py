@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pantosim import cache, load_case, presets
+from pantosim import _notes, cache, load_case, presets
 from pantosim.cli import main
 
 RIGID = [name for name in presets.names("catenaries") if presets.get("catenaries", name)["type"] == "rigid"]
@@ -117,12 +117,13 @@ def test_no_plot_leaves_the_picture_out(tmp_path):
 
 def test_a_slow_setup_says_what_it_computed_unless_quiet(tmp_path, monkeypatch):
     (tmp_path / "case.toml").write_text(SMALL)
-    monkeypatch.setattr(cache, "SLOW_SECONDS", -1.0)  # every computation counts as slow here
+    monkeypatch.setattr(_notes, "SLOW_SECONDS", -1.0)  # every computation counts as slow here
     for quiet in (False, True):
         monkeypatch.setenv("PANTOSIM_CACHE", str(tmp_path / f"cache-{quiet}"))
         cache._MEMORY.clear()
         flags = ["--quiet"] if quiet else []
         done = invoke("run", tmp_path / "case.toml", "--out", tmp_path / f"run-{quiet}", *flags)
         assert done.exit_code == 0, done.output
-        said = "note: computed the modes in" in done.stderr and "later runs read it from the cache" in done.stderr
+        said = "note: computed the modes up to 150 Hz" in done.stderr
+        assert said == ("later runs read it from the cache" in done.stderr)
         assert said != quiet, done.stderr

@@ -6,10 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.integrate
-from conftest import BAR, make_case, single_span
+from conftest import BAR, EXAMPLES, make_case, single_span
 
 import pantosim.system as system_module
-from pantosim import Simulator, simulate
+from pantosim import Simulator, load_case, simulate
 from pantosim.catenary import FixedRows, OutsideStructure, build_catenary
 from pantosim.catenary.rigid import _locate
 from pantosim.linalg import BandedCholesky
@@ -378,3 +378,34 @@ def test_a_result_cites_the_catenary_and_pantograph_presets_it_used():
     assert cited == {"catenary": presets.get("catenaries", "ocr-hu2025-1")["citation"],
                      "pantographs.leading": presets.get("pantographs", "DSA380")["citation"]}
     assert case.catenary.preset == "ocr-hu2025-1"
+
+
+def test_a_result_counts_solves_rows_in_contact_and_contact_losses():
+    slow = make_case(line(), two_pantographs(), {"speed_kmh": 60.0, "dt": 2e-4, "skip_spans": 1})
+    calm = simulate(slow)
+    counted = calm.counters
+    assert counted["max_rows_in_contact"] == 2  # one strip per head, both always touching
+    # a solve at every step with contact rows (the static start's too), one more per flip
+    assert calm.nsteps <= counted["active_set_solves"] <= 2 * calm.nsteps
+    assert counted["contact_losses"] == {"leading": 0, "trailing": 0}
+    assert f"{counted['active_set_solves']} active-set solves" in calm.message
+
+    fast = simulate(load_case(EXAMPLES / "paper.toml", ["run.speed_kmh=200", "catenary.span=10",
+                                                        "catenary.n_spans=16", "run.dt=2e-4"]))
+    for stats in fast.summary["pantographs"]:
+        losses = fast.counters["contact_losses"][stats["name"]]
+        assert (losses > 0) == (stats["contact_loss_pct"] > 0)
+    assert max(fast.counters["contact_losses"].values()) > 0
+    assert fast.counters["active_set_solves"] > fast.nsteps  # losses and regains flip the set
+
+
+def test_counters_roll_back_with_the_state():
+    case = make_case(line(), two_pantographs(), {"speed_kmh": 100.0, "dt": 2e-4, "skip_spans": 1})
+    whole = simulate(case).counters
+    sim = Simulator(case)
+    sim.advance(steps=300)
+    saved = sim.get_state()
+    sim.advance(steps=500)
+    sim.set_state(saved)
+    sim.advance()
+    assert sim.result().counters == whole

@@ -125,6 +125,7 @@ class State(NamedTuple):
     qload_prev: np.ndarray  # (d,) pantograph load of the last step (HHT)
     active: np.ndarray  # (R,) bool, the last step's active rows
     support_max: np.ndarray  # (S,) running maxima of the support displacement, m
+    solves: np.ndarray  # (1,) int64: solves of the rows' gap system so far (a step's: 1 + its flips)
 
 
 class Work(NamedTuple):
@@ -251,7 +252,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_hi = loads
     probe_rows_t, probe_lo, probe_hi, probe_res, support_rows_t, support_lo, support_hi, support_res = fixed
     structure_shapes, structure_h, structure_cross = structure
-    eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max = state
+    eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max, solves = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
      batch, batch_residual, probe_batch) = work
@@ -340,8 +341,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 for k in range(4):
                     link += rweights[i, p, k] * structure_cross[f, rdofs[i, p, k]]
                 h[p, r] = h[r, p] = link
-        if n_r > 0 and resolve_active_set(h, d0, kappa, active, mult, gap, lcp) < 0:
-            return i
+        if n_r > 0:
+            solved = resolve_active_set(h, d0, kappa, active, mult, gap, lcp)
+            if solved < 0:
+                return i
+            solves[0] += solved
         for r in range(n_r):
             force[r] = stiffness[r] * max(gap[r], 0.0)
 

@@ -34,5 +34,11 @@ class Stepper(Protocol):
         """Restore a state from ``get_state`` (rollback)."""
 
     @property
+    def active_set_solves(self) -> int:
+        """Solves of the contact rows' gap system so far, the static start's included: one per
+        step with rows, plus one per flip of the active set. Part of the state (rolled back by
+        ``set_state``)."""
+
+    @property
     def support_max(self) -> np.ndarray:
         """The running maxima of the support displacements (m), one per support."""

@@ -36,6 +36,7 @@ class _State:
     contact_load: np.ndarray  # contact load of the last step (HHT)
     active: np.ndarray
     support_max: np.ndarray
+    solves: int = 0  # solves of the rows' gap system so far (a step's: 1 + its flips)
 
 
 class Stepper:
@@ -65,6 +66,10 @@ class Stepper:
     @property
     def support_max(self) -> np.ndarray:
         return self._state.support_max.copy()
+
+    @property
+    def active_set_solves(self) -> int:
+        return self._state.solves
 
     def static_rise(self, dofs, weights, forces) -> np.ndarray:
         """Static rise at points (S, N, 4) under forces (S, N) at them, m: banded solves with K."""
@@ -165,6 +170,7 @@ class Stepper:
         if solves < 0 or not np.isfinite(u).all():
             raise SimulationDiverged(float(chunk.time[0]), float(chunk.train_x[0]),
                                      "no finite, consistent static equilibrium with the contacts")
+        state.solves += solves if count else 0
         state.u[:] = u
         state.load[:] = load
         state.contact_load[:] = self._row_load(g, gap, fixed)
@@ -197,9 +203,11 @@ class Stepper:
                     solved = self._factor.solve(rhs)
                     u_free, z = solved[:, 0], solved[:, 1:]
                     h, d0 = self._gap_system(chunk, i, u_free, z, g, self._fixed)
-                    if n_r and resolve_active_set(h, d0, self._kappa, state.active, multiplier, gap, work) < 0:
+                    solved = resolve_active_set(h, d0, self._kappa, state.active, multiplier, gap, work) if n_r else 0
+                    if solved < 0:
                         raise SimulationDiverged(float(chunk.time[i]), float(chunk.train_x[i]),
                                                  "contact active set did not settle")
+                    state.solves += solved
                     if not np.abs(gap).max(initial=0.0) <= RUNAWAY_GAP:  # false for NaN too
                         raise SimulationDiverged(float(chunk.time[i]), float(chunk.train_x[i]),
                                                  "non-finite or runaway contact gap in the direct solver")

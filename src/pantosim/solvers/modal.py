@@ -72,6 +72,7 @@ def _part_model(model, cutoff: float) -> _PartModel:
     key = fingerprint(model.stiffness, model.mass, model.damping, supports)
     n, m = phi.shape
     band, support_res, cmod = cached(("modal model", key, cutoff), lambda: _modal_model(model, freqs, phi, free),
+                                     what="the residual flexibility and the modal damping",
                                      check=lambda v: (v[0].shape[0] == n and v[0].ndim == 2 and v[0].shape[1] % 2
                                                       and v[1].shape == (n, len(free)) and v[2].shape == (m,)))
     return _PartModel(freqs, phi, (2 * np.pi * freqs) ** 2, cmod, band, free,
@@ -114,6 +115,7 @@ class ModalState(NamedTuple):
     ddq: np.ndarray
     qload_prev: np.ndarray
     active: np.ndarray
+    solves: np.ndarray  # (1,) int64, the kernel's count of gap-system solves
 
 
 class Stepper:
@@ -335,7 +337,7 @@ class Stepper:
         parts = [_PartState(*(np.zeros(len(model.freqs)) for _ in range(4)),
                             np.full(len(model.free_supports), -np.inf)) for model in self._models]
         return ModalState(parts, np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d),
-                          np.ones(self.system.rows.count, dtype=np.bool_))
+                          np.ones(self.system.rows.count, dtype=np.bool_), np.zeros(1, dtype=np.int64))
 
     def _kernel_state(self, group: _Group) -> _kernel.State:
         """The kernel's state of a group: the parts' arrays joined (one part's are its own)."""
@@ -347,7 +349,7 @@ class Stepper:
 
         return _kernel.State(eta=joined("eta"), deta=joined("deta"), ddeta=joined("ddeta"), q=st.q, dq=st.dq,
                              ddq=st.ddq, fprev=joined("fprev"), qload_prev=st.qload_prev, active=st.active,
-                             support_max=joined("support_max"))
+                             support_max=joined("support_max"), solves=st.solves)
 
     def _keep_state(self, group: _Group, state: _kernel.State) -> None:
         """Copy a group's joined state back into its parts (one part's arrays were its own)."""
@@ -361,6 +363,10 @@ class Stepper:
                 mine[...] = theirs[j:j + count]
             part.support_max[...] = state.support_max[c:c + n_s]
             j, c = j + count, c + n_s
+
+    @property
+    def active_set_solves(self) -> int:
+        return int(self._state.solves[0])
 
     @property
     def support_max(self) -> np.ndarray:
