@@ -17,10 +17,10 @@ author = "the pantosim developers"
 copyright = "2026, the pantosim developers"  # noqa: A001 (Sphinx's name)
 release = version = __version__
 
-extensions = ["myst_parser", "sphinx.ext.autodoc", "numpydoc", "sphinx_click", "sphinx.ext.mathjax"]
+extensions = ["myst_parser", "sphinx.ext.autodoc", "numpydoc", "sphinx_click"]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build"]
-myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
+myst_enable_extensions = ["colon_fence", "deflist"]  # formulas in Unicode: the site reads offline
 myst_heading_anchors = 3
 smartquotes = False  # "--set" stays two hyphens, quotes stay straight (they are code more often than prose)
 numpydoc_show_class_members = False

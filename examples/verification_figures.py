@@ -26,6 +26,18 @@ BAR = {"bending_stiffness": 1.7e5, "mass_per_length": 8.1}  # the seed-ac-rigid 
 SPAN, FORCE = 8.0, 1000.0  # m, N
 
 
+def _label(ax, xlabel: str, ylabel: str) -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def moving_force(figures: Path) -> dict[float, float]:
     """Mid-span deflection under a force at 0.3 and 0.7 of the critical speed; returns the
     largest difference from Frýba's series over its peak, per speed ratio."""
@@ -48,12 +60,8 @@ def moving_force(figures: Path) -> dict[float, float]:
         ax.plot(t, 1e3 * simulated, lw=1.0, color="C0", label="pantosim (direct, 80 elements)")
         ax.set_title(f"{ratio:g} × critical speed: largest difference {100 * errors[ratio]:.3f} % of the peak",
                      fontsize=9)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("mid-span deflection (mm)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.savefig(figures / "verification_moving_force.png", dpi=110)
-    plt.close(fig)
+        _label(ax, "time (s)", "mid-span deflection (mm)")
+    _save(fig, figures / "verification_moving_force.png")
     return errors
 
 
@@ -73,12 +81,8 @@ def modal_against_direct(figures: Path, quick: bool) -> dict[str, float]:
     differences = {key: abs(stats["modal"][key] / stats["direct"][key] - 1) for key in ("mean", "std", "max")}
     ax.set_title("The founding paper's case at 200 km/h, leading pantograph: modal and direct differ by "
                  + ", ".join(f"{100 * value:.3f} % ({key})" for key, value in differences.items()), fontsize=9)
-    ax.set_xlabel("contact point x (m)")
-    ax.set_ylabel("contact force, filtered (N)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.savefig(figures / "verification_modal_direct.png", dpi=110)
-    plt.close(fig)
+    _label(ax, "contact point x (m)", "contact force, filtered (N)")
+    _save(fig, figures / "verification_modal_direct.png")
     return differences
 
 
