@@ -31,7 +31,12 @@ class _Group(click.Group):
         _show_progress_notes()
         previous = signal.signal(signal.SIGTERM, _interrupt)  # a terminated run stops as Ctrl-C stops it
         try:
-            return super().invoke(ctx)
+            try:
+                return super().invoke(ctx)
+            finally:  # a line still spinning ends before any message after it
+                for handler in logging.getLogger("pantosim").handlers:
+                    if isinstance(handler, _Notes):
+                        handler.stop_spinning()
         except CaseError as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(EXIT_INPUT)
@@ -65,12 +70,7 @@ class _Notes(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         text = f"note: {record.getMessage()}"
-        if self._spinning is not None:
-            stop, spinner = self._spinning
-            stop.set()
-            spinner.join(timeout=1.0)
-            self._spinning = None
-            click.echo("", err=True)
+        self.stop_spinning()
         if text.endswith(" ...") and sys.stderr.isatty():
             stop = threading.Event()
             spinner = threading.Thread(target=self._spin, args=(text, stop), daemon=True)
@@ -78,6 +78,15 @@ class _Notes(logging.Handler):
             spinner.start()
         else:
             click.echo(text, err=True)
+
+    def stop_spinning(self) -> None:
+        """End a spinning line (at the next note, and when the command ends, even in error)."""
+        if self._spinning is not None:
+            stop, spinner = self._spinning
+            stop.set()
+            spinner.join(timeout=1.0)
+            self._spinning = None
+            click.echo("", err=True)
 
     def _spin(self, text: str, stop: threading.Event) -> None:
         frame = 0

@@ -184,3 +184,23 @@ def test_a_cold_eigensolution_is_announced_not_silent(tmp_case, monkeypatch):
     assert "note: computed the 3 modes of a model of 1602 DOFs in" in result.stderr
     assert "(the disk cache is off)" in result.stderr
     assert "   1 " in result.stdout  # the frequencies themselves stay on stdout
+
+
+def test_on_a_terminal_a_note_of_work_under_way_spins_until_the_next(capsys, monkeypatch):
+    import logging
+    import sys
+    import time
+
+    from pantosim.cli import _Notes
+
+    notes = _Notes()
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    notes.emit(logging.makeLogRecord({"msg": "computing the modes ..."}))
+    time.sleep(0.6)
+    notes.emit(logging.makeLogRecord({"msg": "computed the modes in 0.6 s"}))
+    shown = capsys.readouterr().err
+    frames = shown.split("\r")
+    assert len(frames) >= 3 and all(f.startswith("note: computing the modes ...") for f in frames[1:-1])
+    assert shown.endswith("\nnote: computed the modes in 0.6 s\n")  # the spinning line ended first
+    notes.stop_spinning()  # nothing spins now: nothing more is written
+    assert capsys.readouterr().err == ""
