@@ -125,6 +125,17 @@ class Result:
         self._dataset = dataset
         self.summary = summary
 
+    def __repr__(self) -> str:
+        """What the run was and how it went, a line each, as scipy prints its results."""
+        lines = [f"  message: {self.message}", f"  success: {self.success}", f"   status: {self.status}",
+                 f"   nsteps: {self.nsteps}", f" counters: {self.counters}"]
+        for stats in self.summary["pantographs"]:
+            if stats["mean"] is not None:
+                lines.append(f"{stats['name']:>9}: mean {stats['mean']:.2f} N, std {stats['std']:.2f} N, "
+                             f"max {stats['max']:.2f} N, min {stats['min']:.2f} N, "
+                             f"loss {stats['contact_loss_pct']:.2f} %")
+        return "\n".join(lines)
+
     @property
     def dataset(self) -> xr.Dataset:
         if self._dataset is None:

@@ -389,6 +389,9 @@ def test_a_result_counts_solves_rows_in_contact_and_contact_losses():
     assert calm.nsteps <= counted["active_set_solves"] <= 2 * calm.nsteps
     assert counted["contact_losses"] == {"leading": 0, "trailing": 0}
     assert f"{counted['active_set_solves']} active-set solves" in calm.message
+    shown = repr(calm).splitlines()  # as scipy prints its results: a line per fact
+    assert shown[0] == f"  message: {calm.message}" and "  success: True" in shown
+    assert any(line.startswith(" trailing: mean ") for line in shown)
 
     fast = simulate(load_case(EXAMPLES / "paper.toml", ["run.speed_kmh=200", "catenary.span=10",
                                                         "catenary.n_spans=16", "run.dt=2e-4"]))
