@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import signal
 import sys
 import threading
@@ -13,7 +14,7 @@ import click
 
 from . import presets
 from ._version import __version__
-from .case import load_case
+from .case import MAX_SPEED_KMH, load_case
 from .errors import CaseError, SimulationDiverged
 from .plan import SOLVER_CHOICES
 from .statistics import STAT_KEYS
@@ -113,6 +114,22 @@ def _show_progress_notes() -> None:
 def main():
     """Simulate railway pantographs running under an overhead contact line."""
 
+
+class _FiniteRange(click.FloatRange):
+    """A float in a range that is also finite: "nan" and "inf" are refused (click's FloatRange
+    lets NaN through every bound)."""
+
+    name = "finite float range"
+
+    def convert(self, value, param, ctx):
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
+
+
+POSITIVE = _FiniteRange(min=0, min_open=True)
+SPEED_KMH = _FiniteRange(min=0, min_open=True, max=MAX_SPEED_KMH)  # as a case's speed_kmh
 
 _case_argument = click.argument("case_file", type=click.Path(dir_okay=False, path_type=Path))
 _quiet_option = click.option("--quiet", is_flag=True, help="No progress bar and no notes (warnings and errors only).")
@@ -274,7 +291,7 @@ def validate(reference, as_json, solver, overrides, quiet):
 
 @main.command("check")
 @_case_argument
-@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True, max=1), default=0.01, show_default=True,
+@click.option("--tolerance", type=_FiniteRange(min=0, min_open=True, max=1), default=0.01, show_default=True,
               help="Largest relative change of a statistic that counts as converged.")
 @click.option("--json", "as_json", is_flag=True,
               help='Print {"converged", "tolerance", "variations": [{"what", "from", "to", "pantographs"}]}.')
@@ -306,9 +323,9 @@ def check(case_file, tolerance, as_json, solver, overrides, quiet):
               "EN50318-2002 on a flexible one).")
 @click.option("--pantographs", "count", type=click.IntRange(min=1), default=1, show_default=True,
               help="How many pantographs.")
-@click.option("--speed-kmh", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--speed-kmh", type=SPEED_KMH, default=None,
               help="Train speed, km/h (default: 140 on a rigid line, 300 on a flexible one).")
-@click.option("--spacing", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--spacing", type=POSITIVE, default=None,
               help="Between consecutive pantographs, m (default: 31 on a rigid line, 200 on a flexible one).")
 @click.option("--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the case here (never over an existing file); default: standard output.")
@@ -471,7 +488,7 @@ def paper(out_dir, workers, scheduler, quiet):
 
 @main.command("span")
 @_case_argument
-@click.option("--speed-kmh", type=click.FloatRange(min=0, min_open=True), required=True, help="Train speed, km/h.")
+@click.option("--speed-kmh", type=SPEED_KMH, required=True, help="Train speed, km/h.")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Also write the curves over span and speed (span_curves.png/.svg) here.")
 @_set_option

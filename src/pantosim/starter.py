@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import math
 import textwrap
+import tomllib
 from typing import Any
 
 from . import presets
+from .case import case_from_dict
 from .errors import CaseError
 from .reference import case_keys, toml_value
 
@@ -94,4 +96,20 @@ def starting_case(catenary: str, pantograph: str | None = None, count: int = 1,
     out += ["", *table("[contact]", "contact.", defaults["contact"])]
     out += ["", *table("[run]", "run.", {"speed_kmh": speed_kmh, **defaults["run"], "filter_hz": 20.0,
                                          "solver": "auto"})]
-    return "\n".join(out) + "\n"
+    text = "\n".join(out) + "\n"
+    _validates(text)
+    return text
+
+
+OPTIONS = {"run.speed_kmh": "--speed-kmh", "pantographs": "--spacing", "catenary.n_spans": "--spacing"}
+
+
+def _validates(text: str) -> None:
+    """The case as written must load: a speed or a spacing the schema refuses is the option's
+    error, not a file that fails later."""
+    try:
+        case_from_dict(tomllib.loads(text))
+    except CaseError as err:
+        key = err.key or ""
+        option = next((flag for prefix, flag in OPTIONS.items() if key.startswith(prefix)), "--catenary")
+        raise CaseError(f"the case it would write is refused: {key}: {err.reason}", key=option) from None

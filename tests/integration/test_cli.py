@@ -204,3 +204,15 @@ def test_on_a_terminal_a_note_of_work_under_way_spins_until_the_next(capsys, mon
     assert shown.endswith("\nnote: computed the modes in 0.6 s\n")  # the spinning line ended first
     notes.stop_spinning()  # nothing spins now: nothing more is written
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("args", [
+    ["span", "examples/paper.toml", "--speed-kmh", "nan"],
+    ["span", "examples/paper.toml", "--speed-kmh", "5000"],
+    ["check", "examples/paper.toml", "--tolerance", "nan"],
+    ["init", "--spacing", "nan", "--pantographs", "2"],
+    ["init", "--speed-kmh", "inf"],
+])
+def test_a_number_option_that_is_not_finite_or_out_of_range_is_refused(args):
+    done = invoke(*args)
+    assert done.exit_code == 2 and "Invalid value for" in done.stderr and "Traceback" not in done.output

@@ -127,3 +127,13 @@ def test_a_slow_setup_says_what_it_computed_unless_quiet(tmp_path, monkeypatch):
         said = "note: computed the modes up to 150 Hz" in done.stderr
         assert said == ("later runs read it from the cache" in done.stderr)
         assert said != quiet, done.stderr
+
+
+@pytest.mark.parametrize("args, option", [
+    (["--speed-kmh", "0.001"], "--speed-kmh"),  # below the slowest moving train
+    (["--pantographs", "2", "--spacing", "1e9"], "--spacing"),
+    (["--pantographs", "2", "--spacing", "0.1"], "--spacing"),
+])
+def test_init_refuses_an_option_whose_case_would_not_validate(args, option):
+    done = invoke("init", *args)
+    assert done.exit_code == 2 and done.stdout == "" and f"error: {option}: the case it would write is refused" in done.stderr
