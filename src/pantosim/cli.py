@@ -365,11 +365,12 @@ def plot(run_dir, variables, out_file, overwrite):
         raise CaseError(f"{run_dir} kept no histories (output.histories = \"none\"): nothing to draw")
     saved = set(result.dataset.data_vars)
     wanted = list(variables) or list(PICTURED)
-    missing = [name for name in wanted if name not in saved and name != "position"]
-    if missing or "position" not in saved:
-        keys = ", ".join(missing or ["position"])
-        raise CaseError(f"{run_dir} did not keep {keys} (output.variables); it kept: {', '.join(sorted(saved))}",
-                        key="--var")
+    missing = [name for name in wanted if name not in saved or result.dataset[name].size == 0]
+    if "position" not in saved:  # every panel over x needs it
+        missing.append("position")
+    if missing:
+        raise CaseError(f"{run_dir} did not keep {', '.join(dict.fromkeys(missing))} (output.variables), or "
+                        f"kept it empty; it kept: {', '.join(sorted(saved))}", key="--var")
     out_file = out_file or Path(f"{run_dir.resolve().name}-{'-'.join(variables) or 'forces'}.png")
     if (out_file.exists() or out_file.is_symlink()) and not overwrite:
         raise CaseError(f"{out_file} exists (give --overwrite to replace it, or another --out)")

@@ -237,35 +237,55 @@ def run_picture(result, path: Path) -> None:
     plt.close(fig)
 
 
+MAX_LABELS = 12  # a legend beyond this many lines labels nothing
+
+
+def _variable_lines(ds: xr.Dataset, name: str) -> tuple[str, list[tuple[np.ndarray, np.ndarray, str]]]:
+    """A saved variable as lines (x, y, label) and the x axis' label: over each pantograph's
+    contact point x if it has one (a line per pantograph and per any other index, a section
+    say), else over time (a line per probe, row, ...), or over its one coordinate (the
+    supports)."""
+    data = ds[name]
+    others = [dim for dim in data.dims if dim not in ("time", "pantograph")]
+    if "time" not in data.dims:
+        (dim,) = data.dims
+        return f"{dim} x (m)", [(ds[dim].values, data.values, name)]
+    lines = []
+    for panto in (ds.pantograph.values if "pantograph" in data.dims else [None]):
+        series = data if panto is None else data.sel(pantograph=panto)
+        x = ds.time.values if panto is None else ds.position.sel(pantograph=panto).values
+        stacked = series.stack(line=others) if others else series.expand_dims(line=[0])
+        for index in range(stacked.sizes["line"]):
+            y = stacked.isel(line=index).values
+            if others and not np.any(y):
+                continue  # a section this pantograph never touched, say
+            key = stacked.line.values[index]
+            where = ", ".join(f"{d} at {v:g} {ds[d].attrs.get('units', '')}".rstrip() if isinstance(v, float)
+                              else f"{d} {v}" for d, v in zip(others, key if isinstance(key, tuple) else (key,)))
+            label = ", ".join(str(part) for part in (panto, where) if part is not None and part != "")
+            lines.append((x, y, label or name))
+    return ("contact point x (m)" if "pantograph" in data.dims else "time (s)"), lines
+
+
 def variables_picture(result, variables: list[str], path: Path) -> None:
-    """Saved variables of a run, one panel each: a pantograph's variable over its contact
-    point's x, a probe's displacement over time, the supports' largest uplift over x."""
+    """Saved variables of a run, one panel each (see ``_variable_lines``), the line's marks
+    on panels over x."""
     ds, summary = result.dataset, result.summary
     fig, axes = plt.subplots(len(variables), 1, figsize=(10, 1.0 + 2.6 * len(variables)), squeeze=False,
                              layout="constrained")
     for ax, name in zip(axes[:, 0], variables):
-        data = ds[name]
-        unit = data.attrs.get("units", "")
-        if "pantograph" in data.dims and "time" in data.dims:
-            for panto in ds.pantograph.values:
-                ax.plot(ds.position.sel(pantograph=panto).values, data.sel(pantograph=panto).values, lw=0.8,
-                        label=str(panto))
-            ax.set_xlabel("contact point x (m)")
+        xlabel, lines = _variable_lines(ds, name)
+        for x, y, label in lines:
+            ax.plot(x, y, lw=0.8, label=label if len(lines) <= MAX_LABELS else None)
+        if xlabel.startswith("contact point"):
             _mark_line(ax, ds, summary)
-        elif "probe" in data.dims:
-            for probe in ds.probe.values:
-                ax.plot(ds.time.values, data.sel(probe=probe).values, lw=0.8, label=f"probe at {probe:g} m")
-            ax.set_xlabel("time (s)")
-        elif "support" in data.dims:
-            ax.plot(ds.support.values, data.values, "o-", ms=2, lw=0.6, label=name)
-            ax.set_xlabel("support x (m)")
-        else:
-            ax.plot(ds.time.values, data.values, lw=0.8, label=name)
-            ax.set_xlabel("time (s)")
+        unit = ds[name].attrs.get("units", "")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(f"{name} ({unit})" if unit else name, fontsize=8)
-        ax.set_title(data.attrs.get("long_name", name), fontsize=9, loc="left")
+        ax.set_title(ds[name].attrs.get("long_name", name), fontsize=9, loc="left")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="upper right")
     fig.suptitle(summary.get("title") or "", fontsize=10)
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
     plt.close(fig)

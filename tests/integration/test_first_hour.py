@@ -104,6 +104,9 @@ def test_every_run_draws_its_forces_and_plot_redraws_them(tmp_path, monkeypatch)
     assert other.exit_code == 0 and _picture_size(tmp_path / "more.png")[1] > 20
     assert invoke("plot", "run").exit_code == 2  # run-forces.png exists now
     assert invoke("plot", "run", "--overwrite").exit_code == 0
+    indexed = invoke("plot", "run", "--var", "contact_force_by_section", "--var", "row_force", "--var", "speed",
+                     "--out", "indexed.png")
+    assert indexed.exit_code == 0, indexed.output  # a line per section, per row
     unknown = invoke("plot", "run", "--var", "no_such_variable")
     assert unknown.exit_code == 2 and "did not keep no_such_variable" in unknown.stderr
 
@@ -136,4 +139,5 @@ def test_a_slow_setup_says_what_it_computed_unless_quiet(tmp_path, monkeypatch):
 ])
 def test_init_refuses_an_option_whose_case_would_not_validate(args, option):
     done = invoke("init", *args)
-    assert done.exit_code == 2 and done.stdout == "" and f"error: {option}: the case it would write is refused" in done.stderr
+    assert done.exit_code == 2 and done.stdout == ""
+    assert f"error: {option}: the case it would write is refused" in done.stderr
