@@ -439,9 +439,23 @@ def sha256(path: Path) -> str:
 
 
 def open_result(path: str | Path) -> Result:
-    """Re-open a saved run: a run folder (summary.json, with result.nc when histories were
-    kept) or a result.nc file. Files are checked against the SHA-256 recorded in summary.json;
-    a damaged or foreign file raises CaseError."""
+    """Re-open a saved run.
+
+    Parameters
+    ----------
+    path : str or Path
+        A run folder (summary.json, with result.nc when histories were kept) or a result.nc.
+
+    Returns
+    -------
+    Result
+        As the run returned it; its histories are read when first asked for.
+
+    Raises
+    ------
+    CaseError
+        A damaged or foreign file: each is checked against the SHA-256 in summary.json.
+    """
 
     path = Path(path)
     if path.is_dir():

@@ -96,12 +96,28 @@ def _check_static_shape(catenary) -> None:
 
 
 class Simulator:
-    """A case prepared for time stepping. Nothing runs until ``advance``.
+    """A case prepared for time stepping, for a vehicle model, a test rig or a co-simulation.
 
-    Inputs set before the first advance (``set_speed``, ``set_base``) also set the static
-    start. ``solver`` overrides ``case.run.solver``; ``progress(done, total)`` is called as steps
-    complete. Step 0 is the static equilibrium at the start position; ``time`` is that of the
-    last completed step (s), ``step`` its index.
+    Nothing runs until `advance`. Step 0 is the static equilibrium at the start position;
+    ``time`` is that of the last completed step (s), ``step`` its index. Inputs set before the
+    first advance (`set_speed`, `set_base`) also set the static start.
+
+    Parameters
+    ----------
+    case : Case
+        From `load_case` or `case_from_dict`.
+    solver : {"modal", "direct"}, optional
+        Overrides ``case.run.solver``.
+    progress : callable, optional
+        ``progress(done, total)``, called as steps complete.
+
+    Examples
+    --------
+    >>> sim = Simulator(case)                    # doctest: +SKIP
+    >>> sim.advance(until=0.5)                   # doctest: +SKIP
+    >>> saved = sim.get_state()                  # doctest: +SKIP
+    >>> sim.set_base("leading", 0.002)           # doctest: +SKIP
+    >>> result = sim.result()                    # doctest: +SKIP
     """
 
     def __init__(self, case: Case, *, solver: str | None = None,
@@ -266,10 +282,28 @@ class Simulator:
 
 def simulate(case: Case, *, solver: str | None = None,
              progress: Callable[[int, int], None] | None = None) -> Result:
-    """Run ``case`` from start to end and return its Result.
+    """Run a case from start to end.
 
-    ``solver`` overrides ``case.run.solver`` ("direct" or "modal"). ``progress(done, total)``
-    is called during the run with step counts.
+    Parameters
+    ----------
+    case : Case
+        From `load_case` or `case_from_dict`.
+    solver : {"modal", "direct"}, optional
+        Overrides ``case.run.solver``.
+    progress : callable, optional
+        ``progress(done, total)``, called during the run with step counts.
+
+    Returns
+    -------
+    Result
+        The statistics (``summary``), the histories (``dataset``) and what the run counted.
+
+    Raises
+    ------
+    SimulationDiverged
+        When the run runs away, with the time and the position where it did.
+    CaseError
+        When a model finds the case impossible (a cut-off below the first mode, say).
     """
     sim = Simulator(case, solver=solver, progress=progress)
     sim.advance()

@@ -21,8 +21,24 @@ from .schema import Case
 def load_case(path: str | Path, overrides: list[str] | dict[str, Any] | None = None) -> Case:
     """Read, resolve presets in, override and validate a case file.
 
-    ``overrides`` are ``"dotted.key=value"`` strings (values in TOML syntax, bare words as
-    strings) or a mapping of dotted keys to values. Raises CaseError naming file, key, reason.
+    Parameters
+    ----------
+    path : str or Path
+        The case file (TOML, UTF-8, at most 16 MiB).
+    overrides : list of str or dict, optional
+        ``"dotted.key=value"`` strings (values in TOML syntax, bare words as strings), or a
+        mapping of dotted keys to values, applied before validation
+        (``["run.speed_kmh=200", "pantographs.trailing.offset=-40"]``).
+
+    Returns
+    -------
+    Case
+        The validated case, SI units throughout (except keys named otherwise, ``speed_kmh``).
+
+    Raises
+    ------
+    CaseError
+        Every problem found, each with the file, the key and the reason.
     """
     path = Path(path)
     raw = read_toml(path)
@@ -82,8 +98,26 @@ def _depth(value: Any) -> int:
 
 
 def case_from_dict(raw: dict[str, Any], overrides: list[str] | dict[str, Any] | None = None) -> Case:
-    """Validate a case given as plain data (the parsed TOML). Every problem found is reported
-    in one CaseError, each with its key (pantographs named, as overrides address them)."""
+    """Validate a case given as plain data (the parsed TOML).
+
+    Parameters
+    ----------
+    raw : dict
+        The case's tables and keys, as ``tomllib`` would parse them.
+    overrides : list of str or dict, optional
+        As for `load_case`.
+
+    Returns
+    -------
+    Case
+        The validated case.
+
+    Raises
+    ------
+    CaseError
+        Every problem found, in one error, each with its key (pantographs named, as overrides
+        address them).
+    """
     parsed = _parse_overrides(overrides)
     if _depth(raw) > MAX_DEPTH or _depth(parsed) > MAX_DEPTH:
         raise CaseError(f"the case nests tables or arrays more than {MAX_DEPTH} levels deep")

@@ -135,13 +135,30 @@ def finished_summary(out_dir: Path, item: StudyCase) -> dict | None:
 
 def run_study(study: Study, out_dir: str | Path, *, workers: int | None = None, scheduler: str | None = None,
               progress: Callable[[int, int], None] | None = None) -> StudyOutcome:
-    """Run every case not yet finished under ``out_dir``; returns the outcome.
+    """Run every case of a study not yet finished under ``out_dir``.
 
-    ``workers``: local processes (default: the study's setting, else one per core).
-    ``scheduler``: a Dask distributed scheduler address (or the study's ``scheduler``).
     Finished cases found on disk are checked and skipped; damaged ones run again. One study
-    at a time per folder (a lock). Ctrl-C stops the study within seconds; every case
-    finished by then stays on disk and in the outcome.
+    at a time per folder (a lock). Ctrl-C stops the study within seconds; every case finished
+    by then stays on disk and in the outcome.
+
+    Parameters
+    ----------
+    study : Study
+        From `load_study`.
+    out_dir : str or Path
+        A new or empty folder, or one of pantosim's studies.
+    workers : int, optional
+        Local processes (default: the study's setting, else one per core).
+    scheduler : str, optional
+        A Dask distributed scheduler's address (or the study's ``scheduler``); needs
+        ``pantosim[dask]``.
+    progress : callable, optional
+        ``progress(done, total)``, in cases.
+
+    Returns
+    -------
+    StudyOutcome
+        The summaries of the finished cases by case id, and the failures.
     """
     out = Path(out_dir)
     claim(out, "study")  # a new or empty folder, or one of our studies: nothing of the user's is replaced

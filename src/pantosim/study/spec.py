@@ -95,7 +95,23 @@ class Study:
 
 
 def load_study(path: str | Path) -> Study:
-    """Read and validate a study file and every case it expands to (errors name the key)."""
+    """Read and validate a study file and every case it expands to.
+
+    Parameters
+    ----------
+    path : str or Path
+        The study file (TOML); a ``base`` path in it is relative to the file.
+
+    Returns
+    -------
+    Study
+        The spec and its resolved cases, each with its id.
+
+    Raises
+    ------
+    CaseError
+        Every problem, with the file and the key.
+    """
     path = Path(path)
     raw = read_toml(path)
     try:
