@@ -487,6 +487,36 @@ def paper(out_dir, workers, scheduler, quiet):
     _run_and_report(study_obj, out_dir, workers, scheduler, quiet, with_paper=True)
 
 
+@main.command("fmu")
+@_case_argument
+@click.option("-o", "--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="The FMU to write (never over an existing file).")
+@click.option("--pantographs", type=click.Choice(["internal", "external"]), default="internal", show_default=True,
+              help="The cut: the whole case (internal), or the catenary alone (external; not yet exported).")
+@click.option("--fmi", type=click.Choice(["2", "3"]), default="2", show_default=True, help="The FMI version.")
+@_set_option
+@_quiet_option
+def fmu(case_file, out_file, pantographs, fmi, overrides, quiet):
+    """Export a case as a co-simulation FMU in plain C (sources, a Linux x86-64 binary and the
+    reduced model): inputs are each car body's height and velocity, outputs each pantograph's
+    contact force, head height, uplift and contact point, stepped with the case's dt."""
+    from .cosim.fmu import build_fmu
+
+    _quiet(quiet)
+    if fmi != "2":
+        raise CaseError("only FMI 2.0 is exported so far", key="--fmi")
+    if out_file.exists() or out_file.is_symlink():
+        raise CaseError(f"{out_file} exists: fmu never writes over a file (give another --out)", key="--out")
+    case = load_case(case_file, list(overrides))
+    try:
+        built = build_fmu(case, out_file, pantographs=pantographs)
+    except CaseError as err:
+        raise err.located(str(case_file)) from None
+    names = ", ".join(entry["name"] for entry in built["pantographs"])
+    click.echo(f"wrote {out_file}: FMI 2.0 co-simulation, {built['steps']} steps of {built['dt']:g} s, "
+               f"pantographs {names} (internal), GUID {built['guid']}")
+
+
 @main.command("span")
 @_case_argument
 @click.option("--speed-kmh", type=SPEED_KMH, required=True, help="Train speed, km/h.")

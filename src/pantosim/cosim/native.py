@@ -16,7 +16,11 @@ from pathlib import Path
 import numpy as np
 
 SOURCES = ("core.c", "core.h")
-CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-fPIC", "-shared")
+# numba's kernel runs with reassociation and without signed zeros or traps (solvers/_kernel.py's
+# FASTMATH), which lets sums vectorise; the core is built the same way, keeping NaN and inf checks
+OPTIMISE = ("-O3", "-fno-math-errno", "-fassociative-math", "-fno-signed-zeros", "-fno-trapping-math",
+            "-freciprocal-math")
+CFLAGS = ("-std=c99", *OPTIMISE, "-Wall", "-Wextra", "-pedantic", "-fPIC", "-shared")
 
 _D = ctypes.POINTER(ctypes.c_double)
 _I = ctypes.POINTER(ctypes.c_int64)

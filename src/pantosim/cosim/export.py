@@ -1,0 +1,147 @@
+"""A case's reduced model for the C core, recorded from a run of the modal solver: the
+operators of the static start and of a dynamic step, and the geometry of every step along the
+case's own trajectory (the contact rows' DOFs, weights, surface heights and residual
+flexibility). The car bodies are left still in the recording; the FMU drives them from its
+inputs. SI units.
+
+The recording is the kernel's own input, call by call: the core steps exactly what the numba
+kernel stepped. A model so recorded is of one part (one bar or one catenary of wires, no anchor
+sections) without moving forces; anything else is refused with its key."""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import CaseError
+
+FORMAT = b"PANTOSIM-MODEL-1"  # 16 bytes: the model file's magic and version
+NAME_BYTES = 32
+
+
+@dataclass
+class ReducedModel:
+    """What the core needs, by name (``arrays``), and what the model description says
+    (``pantographs``: name, head DOF, lowest DOF, rows; ``dt`` s, ``steps``)."""
+
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    pantographs: list[dict] = field(default_factory=list)
+    dt: float = 0.0
+    steps: int = 0
+
+
+@contextlib.contextmanager
+def _recording(calls: list):
+    """Record every call of the modal kernel (its arguments, and the state it starts from)."""
+    from ..solvers import _kernel
+
+    original = _kernel.run_steps
+
+    def record(first, coef, modes, chain, rows, loads, fixed, structure, state, out, work):
+        calls.append({"first": first, "coef": coef, "modes": modes, "chain": chain, "rows": rows, "loads": loads,
+                      "structure": structure, "steps": out.gap.shape[0]})
+        return original(first, coef, modes, chain, rows, loads, fixed, structure, state, out, work)
+
+    _kernel.run_steps = record
+    try:
+        yield
+    finally:
+        _kernel.run_steps = original
+
+
+def _refuse(case) -> None:
+    if case.catenary.type == "rigid" and case.catenary.sections:
+        raise CaseError("a line of anchor sections is not exported yet: give one bar", key="catenary.sections")
+    for panto in case.pantographs:
+        if not panto.lumped:
+            raise CaseError("a moving-force pantograph cannot be driven from outside: give a lumped one",
+                            key=f"pantographs.{panto.name}.model")
+        if panto.base_motion is not None:
+            raise CaseError("the FMU's inputs drive the car body: leave base_motion out",
+                            key=f"pantographs.{panto.name}.base_motion")
+
+
+def reduced_model(case) -> tuple[ReducedModel, object]:
+    """Record the reduced model of ``case`` from one run on the modal solver; returns it and
+    that run's Result (the reference the FMU must reproduce with still car bodies)."""
+    from ..simulator import Simulator
+
+    _refuse(case)
+    calls: list = []
+    with _recording(calls):
+        sim = Simulator(case, solver="modal")
+        sim.advance()
+        result = sim.result()
+    static = [c for c in calls if c["coef"].a0 == 0.0]
+    dynamic = [c for c in calls if c["coef"].a0 != 0.0]
+    system = sim.system
+    if len(static) != 1 or not dynamic:
+        raise CaseError("the run could not be recorded as one static start and its steps", key="run")
+    first = dynamic[0]
+    if any(c["modes"].phi is not first["modes"].phi or c["rows"].collector.shape != (system.rows.count,)
+           for c in dynamic):
+        raise CaseError("the model has more than one part along the run: not exported yet", key="catenary")
+    model = ReducedModel(dt=float(system.dt), steps=int(sim.n_steps))
+    arrays = model.arrays
+    start = static[0]
+    for kind, call in (("static", start), ("dynamic", first)):
+        coef = call["coef"]
+        arrays[f"{kind}.coef"] = np.array([coef.dt, coef.alpha, coef.beta, coef.gamma, coef.a0, coef.a1,
+                                           coef.weight])
+        arrays[f"{kind}.inv_s"] = call["modes"].inv_s
+        for name, value in zip(("inv_sp", "tq", "tv", "ta"), call["chain"]):
+            arrays[f"{kind}.{name}"] = value
+        arrays[f"{kind}.structure_h"] = call["structure"].h
+        arrays[f"{kind}.structure_cross"] = call["structure"].cross
+    modes = first["modes"]
+    arrays.update({"phi": modes.phi, "omega2": modes.omega2, "cmod": modes.cmod, "band": modes.band,
+                   "structure_shapes": first["structure"].shapes})
+    rows = first["rows"]
+    arrays.update({"collector": rows.collector, "stiffness": rows.stiffness, "mode_lo": rows.mode_lo,
+                   "mode_hi": rows.mode_hi})
+    ordered = [start, *dynamic]  # the steps in order: the static start (step 0), then each chunk
+    for name in ("dofs", "weights", "surface", "self_residual"):
+        arrays[f"step.{name}"] = np.concatenate([getattr(c["rows"], name) for c in ordered])
+    arrays["step.load"] = np.concatenate([c["loads"].pantograph for c in ordered])  # the car bodies still
+    if arrays["step.surface"].shape[0] != model.steps:
+        raise CaseError("the recorded steps are not the run's", key="run")
+    d = system.chain_dofs
+    car_stiffness, car_damping = np.zeros(d), np.zeros(d)
+    for p, panto in enumerate(system.lumped):
+        lowest = int(system.lowest[p])
+        car_stiffness[lowest], car_damping[lowest] = panto.stiffnesses[-1], panto.dampings[-1]
+        owned = np.flatnonzero(system.rows.pantograph == p)
+        model.pantographs.append({"name": panto.name, "rows": owned.tolist(),
+                                  "head": int(system.rows.collector[owned[0]]), "lowest": lowest})
+    arrays["car_stiffness"], arrays["car_damping"] = car_stiffness, car_damping
+    arrays["pantograph_lowest"] = np.array([entry["lowest"] for entry in model.pantographs], dtype=np.int64)
+    # each moving row's pantograph (−1 for the structure's rows), and the uplift F0(v) at each step
+    owner = np.full(system.rows.count, -1, dtype=np.int64)
+    for p, entry in enumerate(model.pantographs):
+        owner[entry["rows"]] = p
+    arrays["row_pantograph"] = owner
+    trajectory = system.planned_trajectory()
+    time = np.arange(model.steps) * system.dt
+    speed_kmh = 3.6 * trajectory.speed(time)
+    arrays["step.uplift"] = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])  # N
+    arrays["step.position"] = np.column_stack([trajectory.position(time) + p.offset for p in system.lumped])  # m
+    return model, result
+
+
+def write_model(path, model: ReducedModel) -> None:
+    """The model file: FORMAT, the count, then each array as its name (NAME_BYTES, NUL-padded),
+    its kind (b"d" float64, b"q" int64), its rank, its shape (int64 each) and its data (C order,
+    little-endian)."""
+    with open(path, "wb") as out:
+        out.write(FORMAT)
+        out.write(np.int64(len(model.arrays)).tobytes())
+        for name, array in model.arrays.items():
+            kind = b"q" if np.issubdtype(array.dtype, np.integer) else b"d"
+            data = np.ascontiguousarray(array, dtype="<i8" if kind == b"q" else "<f8")
+            out.write(name.encode().ljust(NAME_BYTES, b"\0"))
+            out.write(kind + bytes(7))
+            out.write(np.int64(data.ndim).tobytes())
+            out.write(np.asarray(data.shape, dtype="<i8").tobytes())
+            out.write(data.tobytes())
