@@ -37,9 +37,9 @@ def rigid(tmp_path_factory):
     return case, path, build_fmu(case, path)
 
 
-def open_fmu(path, messages=None):
+def open_fmu(path, messages=None, folder=None):
     description = read_model_description(str(path))
-    folder = extract(str(path))
+    folder = extract(str(path), unzipdir=None if folder is None else str(folder))
     slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
                       modelIdentifier=description.coSimulation.modelIdentifier, instanceName="line")
     if messages is None:
@@ -288,3 +288,14 @@ def test_the_command_exports_and_refuses_what_it_cannot(tmp_path):
     external = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "paper.toml"), "-o", str(tmp_path / "c.fmu"),
                                          "--pantographs", "external"])
     assert external.exit_code == 2 and "--pantographs" in external.stderr
+
+
+def test_the_fmu_opens_from_a_folder_whose_name_a_uri_escapes(rigid, tmp_path):
+    _, path, _ = rigid
+    spaced = tmp_path / "a folder with spaces"
+    slave, vr, _ = open_fmu(path, folder=spaced)  # fmpy passes file:///.../a%20folder%20with%20spaces/resources
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    assert slave.getReal([vr["leading.contact_force"]])[0] > 50.0
+    slave.freeInstance()

@@ -112,9 +112,10 @@ static int read_model(Model *m, const char *path)
              && fread(&a->rank, 8, 1, file) == 1 && a->rank >= 0 && a->rank <= 4
              && fread(a->shape, 8, (size_t)a->rank, file) == (size_t)a->rank;
         a->size = 1;
-        for (int64_t r = 0; ok && r < a->rank; r++) {
-            ok = a->shape[r] >= 0 && a->shape[r] < ((int64_t)1 << 40);
+        for (int64_t r = 0; ok && r < a->rank; r++) {  /* no array of more than 2^36 values (512 GB) */
+            ok = a->shape[r] >= 0 && a->shape[r] <= ((int64_t)1 << 36);
             a->size *= a->shape[r];
+            ok = ok && a->size <= ((int64_t)1 << 36);
         }
         if (!ok)
             break;
@@ -225,6 +226,9 @@ static int bind(Model *m)
     for (int64_t r = 0; r < m->n_r; r++)
         if (m->row_pantograph[r] >= 0 && m->heads[m->row_pantograph[r]] < 0)
             m->heads[m->row_pantograph[r]] = m->collector[r];
+    for (int64_t p = 0; p < m->n_p; p++)
+        if (m->heads[p] < 0 || m->heads[p] >= m->d)
+            return 0;
     int64_t n = m->n_r, d = m->d, mm = m->m;
     m->work = (pc_work){zeros(mm, 8), zeros(mm, 8), zeros(mm, 8), zeros(n * mm, 8), zeros(d, 8), zeros(d, 8),
                         zeros(d, 8), zeros(n * n, 8), zeros(n, 8), zeros(n, 8), zeros(n, 8), zeros(n, 8),
@@ -311,7 +315,7 @@ fmi2Component fmi2Instantiate(fmi2String instance, fmi2Type type, fmi2String gui
         free(m);
         return NULL;
     }
-    char path[4096];
+    char path[4096], decoded[4096];
     const char *where = resources ? resources : "";
     if (strncmp(where, "file://", 7) == 0)
         where += 7;
@@ -319,6 +323,17 @@ fmi2Component fmi2Instantiate(fmi2String instance, fmi2Type type, fmi2String gui
         where += 5;
     if (strncmp(where, "localhost/", 10) == 0)
         where += 9;
+    size_t j = 0; /* a URI escapes spaces and the like as %XX */
+    for (size_t i = 0; where[i] && j + 1 < sizeof decoded; i++) {
+        unsigned int byte;
+        if (where[i] == '%' && where[i + 1] && where[i + 2] && sscanf(where + i + 1, "%2x", &byte) == 1) {
+            decoded[j++] = (char)byte;
+            i += 2;
+        } else
+            decoded[j++] = where[i];
+    }
+    decoded[j] = 0;
+    where = decoded;
     snprintf(path, sizeof path, "%s%smodel.bin", where, (*where && where[strlen(where) - 1] == '/') ? "" : "/");
     if (!read_model(m, path) || !bind(m)) {
         say(m, fmi2Error, "logStatusError", "cannot read the model from %s", path);
