@@ -492,14 +492,17 @@ def paper(out_dir, workers, scheduler, quiet):
 @click.option("-o", "--out", "out_file", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="The FMU to write (never over an existing file).")
 @click.option("--pantographs", type=click.Choice(["internal", "external"]), default="internal", show_default=True,
-              help="The cut: the whole case (internal), or the catenary alone (external; not yet exported).")
+              help="The cut: the whole case, car bodies driven (internal), or the catenary alone, heads driven "
+                   "(external).")
 @click.option("--fmi", type=click.Choice(["2", "3"]), default="2", show_default=True, help="The FMI version.")
 @_set_option
 @_quiet_option
 def fmu(case_file, out_file, pantographs, fmi, overrides, quiet):
     """Export a case as a co-simulation FMU in plain C (sources, a Linux x86-64 binary and the
-    reduced model): inputs are each car body's height and velocity, outputs each pantograph's
-    contact force, head height, uplift and contact point, stepped with the case's dt."""
+    reduced model), stepped with the case's dt. Internal: inputs are each car body's height and
+    velocity, outputs each pantograph's contact force, head height, uplift and contact point.
+    External: inputs are each head's height and velocity, outputs the contact force, the
+    contact surface's height under the head and the contact point."""
     from .cosim.fmu import build_fmu
 
     _quiet(quiet)
@@ -514,7 +517,7 @@ def fmu(case_file, out_file, pantographs, fmi, overrides, quiet):
         raise err.located(str(case_file)) from None
     names = ", ".join(entry["name"] for entry in built["pantographs"])
     click.echo(f"wrote {out_file}: FMI 2.0 co-simulation, {built['steps']} steps of {built['dt']:g} s, "
-               f"pantographs {names} (internal), GUID {built['guid']}")
+               f"pantographs {names} ({pantographs}), GUID {built['guid']}")
 
 
 @main.command("span")

@@ -23,7 +23,7 @@ def drawn(folder, *names):
 
 
 def test_every_example_script_is_tested_here():
-    tested = {"verification_figures", "line_figures", "portal_figures", "en50318_figures"}
+    tested = {"verification_figures", "line_figures", "portal_figures", "en50318_figures", "cosimulation"}
     assert {path.stem for path in SCRIPTS} == tested
 
 
@@ -64,3 +64,14 @@ def test_en50318_figures(tmp_path):
         for key in ("mean", "std", "max", "min"):
             low, high = limits[key]
             assert low <= row[key] <= high, (row["run.speed_kmh"], key, row[key])
+
+
+@pytest.mark.slow
+def test_cosimulation(tmp_path):
+    pytest.importorskip("fmpy")
+    rows = load("cosimulation").main(tmp_path, quick=True)
+    assert drawn(tmp_path, "cosimulation_error")
+    errors = [row["max_error_n"] for row in rows]
+    assert [row["every"] for row in rows] == sorted(row["every"] for row in rows)
+    assert all(a < b for a, b in zip(errors, errors[1:]))  # the coupling error shrinks with the step
+    assert errors[0] < 0.5  # at one dt per communication step, within 0.5 N of the internal pantograph

@@ -285,9 +285,9 @@ def test_the_command_exports_and_refuses_what_it_cannot(tmp_path):
     assert again.exit_code == 2 and "exists" in again.stderr
     sections = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "line.toml"), "-o", str(tmp_path / "b.fmu")])
     assert sections.exit_code == 2 and "catenary.sections" in sections.stderr and not (tmp_path / "b.fmu").exists()
-    external = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "paper.toml"), "-o", str(tmp_path / "c.fmu"),
-                                         "--pantographs", "external"])
-    assert external.exit_code == 2 and "--pantographs" in external.stderr
+    fmi3 = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "paper.toml"), "-o", str(tmp_path / "c.fmu"),
+                                     "--fmi", "3"])
+    assert fmi3.exit_code == 2 and "--fmi" in fmi3.stderr and not (tmp_path / "c.fmu").exists()
 
 
 def test_the_fmu_opens_from_a_folder_whose_name_a_uri_escapes(rigid, tmp_path):
@@ -299,3 +299,42 @@ def test_the_fmu_opens_from_a_folder_whose_name_a_uri_escapes(rigid, tmp_path):
     slave.exitInitializationMode()
     assert slave.getReal([vr["leading.contact_force"]])[0] > 50.0
     slave.freeInstance()
+
+
+def test_the_external_cut_driven_by_the_internal_runs_heads_gives_its_forces(rigid, tmp_path):
+    """The catenary alone, its heads prescribed at the heights the whole case's run gave them
+    step by step, carries the same contact forces: the two cuts solve the same equations."""
+    case, path, built = rigid
+    outside = tmp_path / "catenary.fmu"
+    build_fmu(case, outside, pantographs="external")
+    assert validate_fmu(str(outside)) == []
+    names = [p.name for p in case.pantographs]
+    dt, steps = built["dt"], 600
+    inner, vr, _ = open_fmu(path)
+    inner.setupExperiment(startTime=0.0)
+    inner.enterInitializationMode()
+    inner.exitInitializationMode()
+    heads = [inner.getReal([vr[f"{n}.head_height"] for n in names])]
+    forces = [inner.getReal([vr[f"{n}.contact_force"] for n in names])]
+    for k in range(steps):
+        inner.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
+        heads.append(inner.getReal([vr[f"{n}.head_height"] for n in names]))
+        forces.append(inner.getReal([vr[f"{n}.contact_force"] for n in names]))
+    inner.freeInstance()
+    heads, forces = np.array(heads), np.array(forces)
+    outer, ovr, description = open_fmu(outside)
+    assert {v.name for v in description.modelVariables} >= {"leading.head_height", "leading.wire_height"}
+    inputs = [ovr[f"{n}.head_height"] for n in names] + [ovr[f"{n}.head_velocity"] for n in names]
+    outer.setupExperiment(startTime=0.0)
+    outer.enterInitializationMode()
+    outer.setReal(inputs, [*heads[0], *([0.0] * len(names))])
+    outer.exitInitializationMode()
+    carried = [outer.getReal([ovr[f"{n}.contact_force"] for n in names])]
+    for k in range(steps):  # from the last height, at the velocity that reaches the next one
+        outer.setReal(inputs, [*heads[k], *((heads[k + 1] - heads[k]) / dt)])
+        outer.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
+        carried.append(outer.getReal([ovr[f"{n}.contact_force"] for n in names]))
+    outer.freeInstance()
+    carried = np.array(carried)
+    assert forces.min() > 1.0  # in contact throughout
+    assert np.abs(carried - forces).max() <= 1e-9 * np.abs(forces).max()

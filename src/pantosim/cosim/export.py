@@ -63,9 +63,12 @@ def _refuse(case) -> None:
                             key=f"pantographs.{panto.name}.base_motion")
 
 
-def reduced_model(case) -> tuple[ReducedModel, object]:
+def reduced_model(case, cut: str = "internal") -> tuple[ReducedModel, object]:
     """Record the reduced model of ``case`` from one run on the modal solver; returns it and
-    that run's Result (the reference the FMU must reproduce with still car bodies)."""
+    that run's Result (the reference the FMU must reproduce with still car bodies).
+
+    ``cut = "external"`` leaves the pantographs out: each becomes one prescribed head (its
+    height an input), touching the line through its strips' rows as in the case."""
     from ..simulator import Simulator
 
     _refuse(case)
@@ -122,12 +125,31 @@ def reduced_model(case) -> tuple[ReducedModel, object]:
     for p, entry in enumerate(model.pantographs):
         owner[entry["rows"]] = p
     arrays["row_pantograph"] = owner
+    if cut == "external":
+        _cut_out_pantographs(model)
     trajectory = system.planned_trajectory()
     time = np.arange(model.steps) * system.dt
     speed_kmh = 3.6 * trajectory.speed(time)
     arrays["step.uplift"] = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])  # N
     arrays["step.position"] = np.column_stack([trajectory.position(time) + p.offset for p in system.lumped])  # m
     return model, result
+
+
+def _cut_out_pantographs(model: ReducedModel) -> None:
+    """The external cut: one DOF per pantograph, its head, whose height the input prescribes.
+    With no compliance (inv_sp = 0) and no dynamics of its own, the core's free response of a
+    head is its input height, and the contact rows solve against the catenary alone."""
+    arrays, count = model.arrays, len(model.pantographs)
+    for kind in ("static", "dynamic"):
+        for name in ("inv_sp", "tq", "tv", "ta"):
+            arrays[f"{kind}.{name}"] = np.zeros((count, count))
+    arrays["collector"] = np.where(arrays["row_pantograph"] >= 0, arrays["row_pantograph"], -1)
+    arrays["step.load"] = np.zeros((model.steps, count))
+    arrays["car_stiffness"], arrays["car_damping"] = np.zeros(count), np.zeros(count)
+    arrays["pantograph_lowest"] = np.arange(count, dtype=np.int64)
+    arrays["cut"] = np.array([1], dtype=np.int64)
+    for p, entry in enumerate(model.pantographs):
+        entry["head"] = entry["lowest"] = p
 
 
 def write_model(path, model: ReducedModel) -> None:

@@ -1,4 +1,5 @@
-"""``pantosim fmu``: a case as an FMI 2.0 co-simulation FMU in plain C (internal pantographs).
+"""``pantosim fmu``: a case as an FMI 2.0 co-simulation FMU in plain C, its pantographs inside
+(the internal cut: car bodies driven) or outside (the external cut: heads driven).
 
 The FMU holds its C sources (``core.c``, ``fmu2.c`` and the FMI 2 headers, taken from the
 installed fmpy at export time), a binary compiled here with gcc for Linux x86-64, the case's
@@ -30,14 +31,25 @@ HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 CFLAGS = ("-std=c99", *OPTIMISE, "-fPIC", "-shared")
 # value references, as fmu2.c numbers them
 VR_CASE, VR_POSITION, VR_FIRST = 0, 1, 100
-PER_PANTOGRAPH = (  # name, causality, unit, description (fmu2.c's order)
-    ("car_body_height", "input", "m", "the car body's height from rest, z up; it moves on at its velocity"),
-    ("car_body_velocity", "input", "m/s", "the car body's vertical velocity"),
-    ("contact_force", "output", "N", "the pantograph's contact force (the sum over its strips)"),
-    ("head_height", "output", "m", "the head's height from its rest, z up"),
-    ("uplift", "output", "N", "the uplift F0(v) on the lowest mass"),
-    ("contact_x", "output", "m", "x of the pantograph's contact point along the track"),
-)
+PER_PANTOGRAPH = {  # each cut's variables: (name, causality, unit, description), in fmu2.c's slots 0..5
+    "internal": (
+        ("car_body_height", "input", "m", "the car body's height from rest, z up; it moves on at its velocity"),
+        ("car_body_velocity", "input", "m/s", "the car body's vertical velocity"),
+        ("contact_force", "output", "N", "the pantograph's contact force (the sum over its strips)"),
+        ("head_height", "output", "m", "the head's height, z up"),
+        ("uplift", "output", "N", "the uplift F0(v) on the lowest mass"),
+        ("contact_x", "output", "m", "x of the pantograph's contact point along the track"),
+    ),
+    "external": (
+        ("head_height", "input", "m", "the head's height, z up, 0 at the contact wire's design height at the "
+         "supports; it moves on at its velocity"),
+        ("head_velocity", "input", "m/s", "the head's vertical velocity"),
+        ("contact_force", "output", "N", "the contact force on the head (the sum over its strips)"),
+        ("wire_height", "output", "m", "the contact surface's height under the head (the mean over its strips)"),
+        None,  # slot 4: the uplift belongs to a pantograph inside
+        ("contact_x", "output", "m", "x of the pantograph's contact point along the track"),
+    ),
+}
 
 
 def fmi_headers() -> Path:
@@ -53,7 +65,7 @@ def fmi_headers() -> Path:
     return folder
 
 
-def model_description(case, model, guid: str) -> str:
+def model_description(case, model, guid: str, cut: str = "internal") -> str:
     """modelDescription.xml: the variables, their causality and units, the case as a string."""
     variables = [
         ("case", VR_CASE, "parameter", "fixed", None, "the case, as pantosim resolved it (JSON)",
@@ -61,13 +73,16 @@ def model_description(case, model, guid: str) -> str:
         ("train.position", VR_POSITION, "output", "continuous", "m", "the leading pantograph's x", None),
     ]
     for p, panto in enumerate(model.pantographs):
-        for k, (name, causality, unit, text) in enumerate(PER_PANTOGRAPH):
+        for k, entry in enumerate(PER_PANTOGRAPH[cut]):
+            if entry is None:
+                continue
+            name, causality, unit, text = entry
             variables.append((f"{panto['name']}.{name}", VR_FIRST + 10 * p + k, causality, "continuous", unit,
                               text, 0.0 if causality == "input" else None))
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<fmiModelDescription fmiVersion="2.0" modelName={quoteattr(case.title or "pantosim catenary")} '
-        f'guid="{guid}" description="pantosim catenary with its pantographs (internal cut)" '
+        f'guid="{guid}" description="pantosim catenary, pantographs {cut} ({cut} cut)" '
         f'generationTool="pantosim {__version__}" variableNamingConvention="structured" '
         'numberOfEventIndicators="0">',
         f'  <CoSimulation modelIdentifier="{IDENTIFIER}" canHandleVariableCommunicationStepSize="true" '
@@ -127,12 +142,12 @@ def build_fmu(case, path: str | Path, *, pantographs: str = "internal") -> dict:
     """Export ``case`` as ``path`` (an .fmu, written whole or not at all). Returns what the
     export found: the GUID, the steps and dt, the pantographs, and the reference Result of the
     recording run (still car bodies)."""
-    if pantographs != "internal":
-        raise CaseError("only the internal cut (--pantographs internal) is exported so far", key="--pantographs")
+    if pantographs not in PER_PANTOGRAPH:
+        raise CaseError(f"the cut is internal or external, not {pantographs!r}", key="--pantographs")
     if shutil.which("gcc") is None:
         raise CaseError("building an FMU needs gcc on the PATH", key="fmu")
     headers = fmi_headers()
-    model, result = reduced_model(case)
+    model, result = reduced_model(case, cut=pantographs)
     with tempfile.TemporaryDirectory(prefix="pantosim-fmu-") as scratch:
         root = Path(scratch)
         sources, resources_dir, binaries = root / "sources", root / "resources", root / "binaries" / "linux64"
@@ -148,7 +163,8 @@ def build_fmu(case, path: str | Path, *, pantographs: str = "internal") -> dict:
         (resources_dir / "case.json").write_text(json.dumps(case.to_toml_dict(), sort_keys=True), encoding="utf-8")
         digest = hashlib.sha256((resources_dir / "model.bin").read_bytes()).hexdigest()
         guid = "{" + str(uuid.UUID(hex=digest[:32])) + "}"
-        (root / "modelDescription.xml").write_text(model_description(case, model, guid), encoding="utf-8")
+        (root / "modelDescription.xml").write_text(model_description(case, model, guid, pantographs),
+                                                   encoding="utf-8")
         compile_binary(sources, binaries / f"{IDENTIFIER}.so")
 
         def pack(temporary: str) -> None:

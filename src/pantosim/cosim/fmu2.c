@@ -1,8 +1,12 @@
-/* pantosim's catenary as an FMI 2.0 co-simulation FMU: the whole case, its pantographs inside
- * (internal cut). Inputs per pantograph: the car body's height (m, from rest, z up) and its
- * velocity (m/s); between communication points the car body moves on at that velocity, as
- * Simulator.set_base has it. Outputs per pantograph: contact force (N), head height (m, from
- * its rest), uplift F0(v) (N) and contact point x (m); and the train's position (m).
+/* pantosim's catenary as an FMI 2.0 co-simulation FMU, cut in one of two ways.
+ * - Internal: the whole case, its pantographs inside. Inputs per pantograph: the car body's
+ *   height (m, from rest, z up) and velocity (m/s). Outputs: contact force (N), head height (m),
+ *   uplift F0(v) (N) and contact point x (m).
+ * - External: the catenary alone. Inputs per pantograph: its head's height (m, z up, in the
+ *   wire's frame: 0 at the contact wire's design height at the supports) and velocity (m/s).
+ *   Outputs: contact force (N), the contact surface's height under the head (m) and x (m).
+ * Between communication points an input moves on at its velocity, as Simulator.set_base has a
+ * car body do. Both cuts also output the train's position (m).
  *
  * The model (resources/model.bin, written by pantosim.cosim.export) holds the operators and the
  * geometry of every step along the case's trajectory. The core (core.c) steps it with the case's
@@ -45,7 +49,7 @@ typedef struct {
 typedef struct {
     fmi2CallbackFunctions cb;
     fmi2String instance;
-    int logging, initialised, failed;
+    int logging, initialised, failed, external;
     Array arrays[MAX_ARRAYS];
     int n_arrays;
     int64_t m, d, n_r, n_fix, n_dofs, steps, n_p;
@@ -200,6 +204,8 @@ static int bind(Model *m)
             return 0;
     }
     m->dt = m->call[1].dt;
+    Array *cut = find(m, "cut");
+    m->external = cut && cut->q && cut->size == 1 && cut->q[0] == 1;
     m->collector = m->call[1].collector;
     m->row_pantograph = integers(m, "row_pantograph", m->n_r, &ok);
     m->car_k = reals(m, "car_stiffness", m->d, &ok), m->car_c = reals(m, "car_damping", m->d, &ok);
@@ -258,7 +264,7 @@ static int64_t run_step(Model *m, int kind, int64_t step)
     for (int64_t k = 0; k < m->d; k++)
         m->load[k] = load[k];
     for (int64_t p = 0; p < m->n_p; p++) {
-        /* the lowest mass of each chain carries its car body's spring and dashpot */
+        /* internal: the lowest mass of each chain carries its car body's spring and dashpot */
         int64_t k = m->lowest[p];
         double z = s->car_z[p] + s->car_v[p] * (t - s->car_since[p]);
         m->load[k] += m->car_k[k] * z + m->car_c[k] * s->car_v[p];
@@ -269,10 +275,26 @@ static int64_t run_step(Model *m, int kind, int64_t step)
             total += m->load[j] * (c.weight * c.inv_sp[k * m->d + j]);
         m->response[k] = total;
     }
+    if (m->external)  /* a prescribed head: its free response is its input height */
+        for (int64_t p = 0; p < m->n_p; p++)
+            m->response[p] = s->car_z[p] + s->car_v[p] * (t - s->car_since[p]);
     c.panto_load = m->load, c.panto_response = m->response;
     pc_state state = {s->eta, s->deta, s->ddeta, s->fprev, s->q, s->dq, s->ddq, s->qload_prev, s->active, &s->solves};
     pc_out out = {m->out_gap, m->out_collector};
     return pc_run_steps(&c, &state, &out, &m->work, 1);
+}
+
+static double wire_height(Model *m, int64_t p)
+{
+    /* the contact surface's height under pantograph p: its head less each strip's gap, the mean */
+    double total = 0.0;
+    int64_t count = 0;
+    for (int64_t r = 0; r < m->n_r; r++)
+        if (m->row_pantograph[r] == p) {
+            total += m->out_collector[r] - m->out_gap[r];
+            count++;
+        }
+    return count ? total / count : 0.0;
 }
 
 static double contact_force(Model *m, int64_t p)
@@ -426,7 +448,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         case CAR_HEIGHT: value[k] = m->now.car_z[p] + m->now.car_v[p] * (m->now.time - m->now.car_since[p]); break;
         case CAR_VELOCITY: value[k] = m->now.car_v[p]; break;
         case CONTACT_FORCE: value[k] = m->initialised ? contact_force(m, p) : 0.0; break;
-        case HEAD_HEIGHT: value[k] = m->initialised ? m->now.q[m->heads[p]] : 0.0; break;
+        case HEAD_HEIGHT:
+            value[k] = !m->initialised ? 0.0 : (m->external ? wire_height(m, p) : m->now.q[m->heads[p]]);
+            break;
         case UPLIFT: value[k] = m->uplift[step * m->n_p + p]; break;
         default: value[k] = m->position[step * m->n_p + p]; break;
         }
@@ -443,8 +467,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
             return fail(m, "%s", "only the car bodies' heights and velocities can be set");
         double limit = which == CAR_HEIGHT ? MAX_CAR_BODY : MAX_CAR_BODY_VELOCITY;
         if (!(fabs(value[k]) <= limit))
-            return fail(m, "%s", which == CAR_HEIGHT ? "a car body's height must be finite and within 5 m of rest"
-                                                     : "a car body's velocity must be finite and within 50 m/s");
+            return fail(m, "%s", which == CAR_HEIGHT ? "a car body's or head's height must be finite and within 5 m"
+                                                     : "a car body's or head's velocity must be finite and within 50 m/s");
         double height = m->now.car_z[p] + m->now.car_v[p] * (m->now.time - m->now.car_since[p]);
         if (which == CAR_HEIGHT)
             m->now.car_z[p] = value[k];
