@@ -3,17 +3,20 @@
     python benchmarks/fmu.py [--repeats 3]
 
 For the reference rigid case (the founding paper's, 200 km/h, dt 1e-4 s) and the EN 50318
-case (250 km/h, dt 2e-4 s): the FMU is exported, then stepped through fmpy in communication
+case (250 km/h, dt 2e-4 s), each with internal and with external pantographs (the heads held
+at the contact wire's design height): the FMU is exported, then stepped through fmpy in communication
 steps of 1 ms; printed are µs per communication step (median and maximum over the run) and per
 step, next to the numba kernel's loop in µs per step (from the recording run), and the margin of
 the worst communication step to a 1 kHz rig's budget of 1 000 µs. fmpy's ctypes call is
-included in every communication step.
+included in every communication step; a C host (compiled here with gcc, timing each
+fmi2DoStep with CLOCK_MONOTONIC) gives the same without Python in the process.
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
+import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -49,6 +52,57 @@ def step_through(path: Path, steps: int, dt: float) -> list[float]:
     return times
 
 
+HOST = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fmi2Functions.h"
+static int compare(const void *a, const void *b)
+{ double x = *(const double *)a, y = *(const double *)b; return (x > y) - (x < y); }
+int main(int argc, char **argv) {
+    (void)argc;
+    void *lib = dlopen(argv[1], RTLD_NOW);
+    if (!lib) return 2;
+    fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)dlsym(lib, "fmi2Instantiate");
+    fmi2ExitInitializationModeTYPE *leave = (fmi2ExitInitializationModeTYPE *)dlsym(lib, "fmi2ExitInitializationMode");
+    fmi2DoStepTYPE *step = (fmi2DoStepTYPE *)dlsym(lib, "fmi2DoStep");
+    fmi2CallbackFunctions cb = {NULL, calloc, free, NULL, NULL};
+    fmi2Component c = instantiate("bench", fmi2CoSimulation, argv[3], argv[2], &cb, fmi2False, fmi2False);
+    if (!c || leave(c) != fmi2OK) return 3;
+    double dt = atof(argv[4]);
+    int every = atoi(argv[5]), count = atoi(argv[6]);
+    double *times = malloc(sizeof(double) * count);
+    for (int k = 0; k < count; k++) {
+        struct timespec a, b;
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        if (step(c, k * every * dt, every * dt, fmi2True) != fmi2OK) return 4;
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        times[k] = (b.tv_sec - a.tv_sec) * 1e6 + (b.tv_nsec - a.tv_nsec) * 1e-3;
+    }
+    qsort(times, count, sizeof(double), compare);
+    printf("%.3f %.3f\n", times[count / 2], times[count - 1]);
+    return 0;
+}
+"""
+
+
+def c_host(path: Path, folder: Path, steps: int, dt: float) -> tuple[float, float]:
+    """Median and largest µs per communication step, timed in a C host."""
+    unzipped = Path(extract(str(path), unzipdir=str(folder / "unzipped")))
+    source = folder / "host.c"
+    source.write_text(HOST)
+    subprocess.run(["gcc", "-std=c99", "-O2", f"-I{unzipped / 'sources'}", "-o", str(folder / "host"), str(source),
+                    "-ldl"], check=True)
+    every = round(COMMUNICATION_S / dt)
+    done = subprocess.run([str(folder / "host"), str(unzipped / "binaries/linux64/pantosim_catenary.so"),
+                           (unzipped / "resources").as_uri(), read_model_description(str(path)).guid, repr(dt),
+                           str(every), str((steps - 1) // every)], capture_output=True, text=True, check=True)
+    median, worst = (float(value) for value in done.stdout.split())
+    return median, worst
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeats", type=int, default=3)
@@ -56,10 +110,10 @@ def main() -> None:
     cases = {"rigid reference (paper, 200 km/h)": load_case(CASE, OVERRIDES),
              "EN 50318, one pantograph (250 km/h)": reference_case(250.0)}
     with tempfile.TemporaryDirectory() as folder:
-        for label, case in cases.items():
-            path = Path(folder) / "case.fmu"
-            path.unlink(missing_ok=True)
-            built = build_fmu(case, path)
+        for (name, case), cut in ((item, cut) for item in cases.items() for cut in ("internal", "external")):
+            label = f"{name}, {cut} pantographs"
+            path = Path(folder) / f"{cut}-{len(label)}.fmu"
+            built = build_fmu(case, path, pantographs=cut)
             run = built["result"].summary["run"]
             numba_us = 1e6 * run["loop_time_s"] / run["steps"]
             every = round(COMMUNICATION_S / built["dt"])
@@ -75,8 +129,11 @@ def main() -> None:
                   f"{args.repeats} runs' medians), {per_step:6.2f} µs per step")
             print(f"  worst communication step {1e6 * worst:8.1f} µs: a 1 kHz rig's {1e6 * COMMUNICATION_S:.0f} µs "
                   f"budget holds it {COMMUNICATION_S / worst:5.2f} times")
+            median_c, worst_c = c_host(path, Path(folder) / path.stem, built["steps"], built["dt"])
+            print(f"  FMU in a C host:  {median_c:8.1f} µs per communication step, {median_c / every:6.2f} µs per "
+                  f"step; worst {worst_c:.1f} µs: the budget holds it {1e6 * COMMUNICATION_S / worst_c:5.2f} times")
             print(f"  numba kernel loop {numba_us:6.2f} µs per step (the recording run): FMU / kernel = "
-                  f"{per_step / numba_us:5.2f}")
+                  f"{per_step / numba_us:5.2f} through fmpy, {median_c / every / numba_us:5.2f} in the C host")
 
 
 if __name__ == "__main__":

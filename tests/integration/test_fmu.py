@@ -338,3 +338,25 @@ def test_the_external_cut_driven_by_the_internal_runs_heads_gives_its_forces(rig
     carried = np.array(carried)
     assert forces.min() > 1.0  # in contact throughout
     assert np.abs(carried - forces).max() <= 1e-9 * np.abs(forces).max()
+
+
+def test_inputs_move_on_at_their_velocity_or_are_held_as_the_parameter_says(rigid):
+    _, path, built = rigid
+    dt, heights = built["dt"], {}
+    for hold in (False, True):
+        slave, vr, _ = open_fmu(path)
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.setBoolean([vr["hold_inputs"]], [hold])
+        slave.exitInitializationMode()
+        slave.setReal([vr["leading.car_body_height"], vr["leading.car_body_velocity"]], [1e-3, 0.05])
+        slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=400 * dt)
+        heights[hold] = slave.getReal([vr["leading.car_body_height"], vr["leading.contact_force"]])
+        from fmpy.fmi1 import FMICallException
+
+        with pytest.raises(FMICallException):  # fixed once initialised
+            slave.setBoolean([vr["hold_inputs"]], [not hold])
+        slave.freeInstance()
+    assert heights[True][0] == 1e-3  # held
+    assert heights[False][0] == pytest.approx(1e-3 + 0.05 * 400 * dt, rel=1e-12)  # moved on at 0.05 m/s
+    assert heights[True][1] != heights[False][1]

@@ -30,7 +30,7 @@ SOURCES = ("core.c", "core.h", "fmu2.c")
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 CFLAGS = ("-std=c99", *OPTIMISE, "-fPIC", "-shared")
 # value references, as fmu2.c numbers them
-VR_CASE, VR_POSITION, VR_FIRST = 0, 1, 100
+VR_CASE, VR_POSITION, VR_HOLD, VR_FIRST = 0, 1, 2, 100
 PER_PANTOGRAPH = {  # each cut's variables: (name, causality, unit, description), in fmu2.c's slots 0..5
     "internal": (
         ("car_body_height", "input", "m", "the car body's height from rest, z up; it moves on at its velocity"),
@@ -71,6 +71,8 @@ def model_description(case, model, guid: str, cut: str = "internal") -> str:
         ("case", VR_CASE, "parameter", "fixed", None, "the case, as pantosim resolved it (JSON)",
          json.dumps(case.to_toml_dict(), sort_keys=True)),
         ("train.position", VR_POSITION, "output", "continuous", "m", "the leading pantograph's x", None),
+        ("hold_inputs", VR_HOLD, "parameter", "fixed", None, "hold each input between communication points "
+         "(else it moves on at its velocity)", False),
     ]
     for p, panto in enumerate(model.pantographs):
         for k, entry in enumerate(PER_PANTOGRAPH[cut]):
@@ -102,6 +104,8 @@ def model_description(case, model, guid: str, cut: str = "internal") -> str:
                      f'variability="{variability}" description={quoteattr(text)}>')
         if name == "case":
             lines.append(f"      <String start={quoteattr(start)}/>")
+        elif name == "hold_inputs":
+            lines.append('      <Boolean start="false"/>')
         else:
             begin = f' start="{start!r}"' if start is not None else ""
             lines.append(f'      <Real unit="{escape(unit)}"{begin}/>')

@@ -28,6 +28,7 @@
 #define MAX_CAR_BODY_VELOCITY 50.0 /* m/s (simulator.MAX_BASE_VELOCITY) */
 #define VR_CASE 0
 #define VR_POSITION 1
+#define VR_HOLD 2 /* Boolean parameter: inputs held between communication points, not moved on */
 #define VR_FIRST 100 /* pantograph p: 100 + 10 p + k, k as below */
 enum { CAR_HEIGHT, CAR_VELOCITY, CONTACT_FORCE, HEAD_HEIGHT, UPLIFT, CONTACT_X, PER_PANTOGRAPH };
 
@@ -49,7 +50,7 @@ typedef struct {
 typedef struct {
     fmi2CallbackFunctions cb;
     fmi2String instance;
-    int logging, initialised, failed, external;
+    int logging, initialised, failed, external, hold;
     Array arrays[MAX_ARRAYS];
     int n_arrays;
     int64_t m, d, n_r, n_fix, n_dofs, steps, n_p;
@@ -250,6 +251,13 @@ static int bind(Model *m)
 
 /* ------------------------------------------------------------------ stepping */
 
+static double input_height(const Model *m, int64_t p, double t)
+{
+    /* an input between communication points: held, or moved on at its velocity */
+    const Dynamic *s = &m->now;
+    return m->hold ? s->car_z[p] : s->car_z[p] + s->car_v[p] * (t - s->car_since[p]);
+}
+
 static int64_t run_step(Model *m, int kind, int64_t step)
 {
     /* one step of the core at ``step``, the car bodies driven by the inputs */
@@ -266,8 +274,7 @@ static int64_t run_step(Model *m, int kind, int64_t step)
     for (int64_t p = 0; p < m->n_p; p++) {
         /* internal: the lowest mass of each chain carries its car body's spring and dashpot */
         int64_t k = m->lowest[p];
-        double z = s->car_z[p] + s->car_v[p] * (t - s->car_since[p]);
-        m->load[k] += m->car_k[k] * z + m->car_c[k] * s->car_v[p];
+        m->load[k] += m->car_k[k] * input_height(m, p, t) + m->car_c[k] * s->car_v[p];
     }
     for (int64_t k = 0; k < m->d; k++) {
         double total = 0.0;
@@ -277,7 +284,7 @@ static int64_t run_step(Model *m, int kind, int64_t step)
     }
     if (m->external)  /* a prescribed head: its free response is its input height */
         for (int64_t p = 0; p < m->n_p; p++)
-            m->response[p] = s->car_z[p] + s->car_v[p] * (t - s->car_since[p]);
+            m->response[p] = input_height(m, p, t);
     c.panto_load = m->load, c.panto_response = m->response;
     pc_state state = {s->eta, s->deta, s->ddeta, s->fprev, s->q, s->dq, s->ddq, s->qload_prev, s->active, &s->solves};
     pc_out out = {m->out_gap, m->out_collector};
@@ -445,7 +452,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         if (vr[k] < VR_FIRST || p >= m->n_p || which >= PER_PANTOGRAPH)
             return fail(m, "%s", "no such real variable");
         switch (which) {
-        case CAR_HEIGHT: value[k] = m->now.car_z[p] + m->now.car_v[p] * (m->now.time - m->now.car_since[p]); break;
+        case CAR_HEIGHT: value[k] = input_height(m, p, m->now.time); break;
         case CAR_VELOCITY: value[k] = m->now.car_v[p]; break;
         case CONTACT_FORCE: value[k] = m->initialised ? contact_force(m, p) : 0.0; break;
         case HEAD_HEIGHT:
@@ -469,7 +476,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         if (!(fabs(value[k]) <= limit))
             return fail(m, "%s", which == CAR_HEIGHT ? "a car body's or head's height must be finite and within 5 m"
                                                      : "a car body's or head's velocity must be finite and within 50 m/s");
-        double height = m->now.car_z[p] + m->now.car_v[p] * (m->now.time - m->now.car_since[p]);
+        double height = input_height(m, p, m->now.time);
         if (which == CAR_HEIGHT)
             m->now.car_z[p] = value[k];
         else {
@@ -615,7 +622,14 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[])
 { (void)vr, (void)v; return n ? fail(c, "%s", "no integer variables") : fmi2OK; }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[])
-{ (void)vr, (void)v; return n ? fail(c, "%s", "no boolean variables") : fmi2OK; }
+{
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] != VR_HOLD)
+            return fail(c, "%s", "no such boolean variable");
+        v[k] = ((Model *)c)->hold;
+    }
+    return fmi2OK;
+}
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[])
 {
     for (size_t k = 0; k < n; k++) {
@@ -628,7 +642,17 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[])
 { (void)vr, (void)v; return n ? fail(c, "%s", "no integer variables") : fmi2OK; }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[])
-{ (void)vr, (void)v; return n ? fail(c, "%s", "no boolean variables") : fmi2OK; }
+{
+    Model *m = c;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] != VR_HOLD)
+            return fail(m, "%s", "no such boolean variable");
+        if (m->initialised)
+            return fail(m, "%s", "hold_inputs is fixed once initialisation is over");
+        m->hold = v[k] != fmi2False;
+    }
+    return fmi2OK;
+}
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[])
 { (void)vr, (void)v; return n ? fail(c, "%s", "the case is fixed when the FMU is exported") : fmi2OK; }
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference a[], size_t na,
