@@ -9,7 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
+from conftest import EXAMPLES, VALID
 
 from pantosim import Simulator, load_case
 from pantosim.en50318 import reference_case
@@ -122,6 +122,17 @@ def test_the_fmu_steps_what_the_simulator_steps_with_the_car_bodies_driven(rigid
     assert forces.shape == expected.shape and expected.max() > 50.0
     assert np.abs(forces - expected).max() <= 1e-9 * np.abs(expected).max()
     assert np.abs(heads - expected_heads).max() <= 1e-9 * np.abs(expected_heads).max()
+
+
+@pytest.mark.slow
+def test_the_fmu_steps_a_line_of_sections_through_an_overlap_as_the_simulator_does(tmp_path):
+    case = load_case(EXAMPLES / "line.toml", ["catenary.element_length=0.4", "run.dt=4e-4", "run.end=300.0"])
+    built = build_fmu(case, tmp_path / "line.fmu")
+    assert any(zone["name"] == "overlap 1-2" for zone in built["result"].summary["zones"])
+    names = [p.name for p in case.pantographs]
+    expected, _ = drive_simulator(case, names, built["steps"], built["dt"])
+    forces, _ = drive_fmu(tmp_path / "line.fmu", names, built["steps"], built["dt"])
+    assert np.abs(forces - expected).max() <= 1e-9 * np.abs(expected).max()
 
 
 @pytest.mark.slow
@@ -283,8 +294,11 @@ def test_the_command_exports_and_refuses_what_it_cannot(tmp_path):
     assert "FMI 2.0 co-simulation" in done.stdout and (tmp_path / "a.fmu").stat().st_size > 10_000
     again = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "paper.toml"), "-o", str(tmp_path / "a.fmu")])
     assert again.exit_code == 2 and "exists" in again.stderr
-    sections = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "line.toml"), "-o", str(tmp_path / "b.fmu")])
-    assert sections.exit_code == 2 and "catenary.sections" in sections.stderr and not (tmp_path / "b.fmu").exists()
+    forced = tmp_path / "forced.toml"
+    forced.write_text(VALID + '\n[[pantographs]]\nname = "load"\nmodel = "force"\noffset = -5.0\n'
+                      'uplift = { static = 100.0 }\n')
+    moving = CliRunner().invoke(main, ["fmu", str(forced), "-o", str(tmp_path / "b.fmu")])
+    assert moving.exit_code == 2 and "pantographs.load.model" in moving.stderr and not (tmp_path / "b.fmu").exists()
     fmi3 = CliRunner().invoke(main, ["fmu", str(EXAMPLES / "paper.toml"), "-o", str(tmp_path / "c.fmu"),
                                      "--fmi", "3"])
     assert fmi3.exit_code == 2 and "--fmi" in fmi3.stderr and not (tmp_path / "c.fmu").exists()

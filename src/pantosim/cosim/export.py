@@ -4,13 +4,12 @@ case's own trajectory (the contact rows' DOFs, weights, surface heights and resi
 flexibility). The car bodies are left still in the recording; the FMU drives them from its
 inputs. SI units.
 
-The recording is the kernel's own input, call by call: the core steps exactly what the numba
-kernel stepped. A model so recorded is of one part (one bar or one catenary of wires, no anchor
-sections) without moving forces; anything else is refused with its key."""
+The inputs are those the modal solver gives its numba kernel, with every part (every anchor
+section of a line) stepped at once: the core steps what the kernel steps. Moving-force
+pantographs and a case's own car-body motion are refused with their key."""
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,28 +31,7 @@ class ReducedModel:
     steps: int = 0
 
 
-@contextlib.contextmanager
-def _recording(calls: list):
-    """Record every call of the modal kernel (its arguments, and the state it starts from)."""
-    from ..solvers import _kernel
-
-    original = _kernel.run_steps
-
-    def record(first, coef, modes, chain, rows, loads, fixed, structure, state, out, work):
-        calls.append({"first": first, "coef": coef, "modes": modes, "chain": chain, "rows": rows, "loads": loads,
-                      "structure": structure, "steps": out.gap.shape[0]})
-        return original(first, coef, modes, chain, rows, loads, fixed, structure, state, out, work)
-
-    _kernel.run_steps = record
-    try:
-        yield
-    finally:
-        _kernel.run_steps = original
-
-
 def _refuse(case) -> None:
-    if case.catenary.type == "rigid" and case.catenary.sections:
-        raise CaseError("a line of anchor sections is not exported yet: give one bar", key="catenary.sections")
     for panto in case.pantographs:
         if not panto.lumped:
             raise CaseError("a moving-force pantograph cannot be driven from outside: give a lumped one",
@@ -64,52 +42,40 @@ def _refuse(case) -> None:
 
 
 def reduced_model(case, cut: str = "internal") -> tuple[ReducedModel, object]:
-    """Record the reduced model of ``case`` from one run on the modal solver; returns it and
-    that run's Result (the reference the FMU must reproduce with still car bodies).
+    """The reduced model of ``case`` for the C core, from the modal solver's own inputs for
+    every part stepped at once (``solvers.modal.Stepper.whole_line``); returns it and the
+    Result of a run of the case (the reference the FMU reproduces with still car bodies).
 
     ``cut = "external"`` leaves the pantographs out: each becomes one prescribed head (its
     height an input), touching the line through its strips' rows as in the case."""
     from ..simulator import Simulator
 
     _refuse(case)
-    calls: list = []
-    with _recording(calls):
-        sim = Simulator(case, solver="modal")
-        sim.advance()
-        result = sim.result()
-    static = [c for c in calls if c["coef"].a0 == 0.0]
-    dynamic = [c for c in calls if c["coef"].a0 != 0.0]
+    sim = Simulator(case, solver="modal")  # its start sets the working heights, as a run's does
     system = sim.system
-    if len(static) != 1 or not dynamic:
-        raise CaseError("the run could not be recorded as one static start and its steps", key="run")
-    first = dynamic[0]
-    if any(c["modes"].phi is not first["modes"].phi or c["rows"].collector.shape != (system.rows.count,)
-           for c in dynamic):
-        raise CaseError("the model has more than one part along the run: not exported yet", key="catenary")
+    trajectory = system.planned_trajectory()
+    chunk = system.chunk(0, sim.n_steps, trajectory, system.base_motions())  # the car bodies still
+    inputs = sim._stepper.whole_line(chunk)
+    sim.advance()
+    result = sim.result()
     model = ReducedModel(dt=float(system.dt), steps=int(sim.n_steps))
     arrays = model.arrays
-    start = static[0]
-    for kind, call in (("static", start), ("dynamic", first)):
-        coef = call["coef"]
+    for kind in ("static", "dynamic"):
+        coef, modes, chain, structure = inputs[kind]
         arrays[f"{kind}.coef"] = np.array([coef.dt, coef.alpha, coef.beta, coef.gamma, coef.a0, coef.a1,
                                            coef.weight])
-        arrays[f"{kind}.inv_s"] = call["modes"].inv_s
-        for name, value in zip(("inv_sp", "tq", "tv", "ta"), call["chain"]):
+        arrays[f"{kind}.inv_s"] = modes.inv_s
+        for name, value in zip(("inv_sp", "tq", "tv", "ta"), chain):
             arrays[f"{kind}.{name}"] = value
-        arrays[f"{kind}.structure_h"] = call["structure"].h
-        arrays[f"{kind}.structure_cross"] = call["structure"].cross
-    modes = first["modes"]
+        arrays[f"{kind}.structure_h"] = structure.h
+        arrays[f"{kind}.structure_cross"] = structure.cross
+    _, modes, _, structure = inputs["dynamic"]
     arrays.update({"phi": modes.phi, "omega2": modes.omega2, "cmod": modes.cmod, "band": modes.band,
-                   "structure_shapes": first["structure"].shapes})
-    rows = first["rows"]
-    arrays.update({"collector": rows.collector, "stiffness": rows.stiffness, "mode_lo": rows.mode_lo,
-                   "mode_hi": rows.mode_hi})
-    ordered = [start, *dynamic]  # the steps in order: the static start (step 0), then each chunk
-    for name in ("dofs", "weights", "surface", "self_residual"):
-        arrays[f"step.{name}"] = np.concatenate([getattr(c["rows"], name) for c in ordered])
-    arrays["step.load"] = np.concatenate([c["loads"].pantograph for c in ordered])  # the car bodies still
-    if arrays["step.surface"].shape[0] != model.steps:
-        raise CaseError("the recorded steps are not the run's", key="run")
+                   "structure_shapes": structure.shapes,
+                   "collector": system.rows.collector, "stiffness": system.rows.stiffness})
+    for name, value in zip(("dofs", "weights", "surface", "self_residual", "mode_lo", "mode_hi"), inputs["rows"]):
+        arrays[f"step.{name}"] = value
+    arrays["step.load"] = chunk.pantograph_load
     d = system.chain_dofs
     car_stiffness, car_damping = np.zeros(d), np.zeros(d)
     for p, panto in enumerate(system.lumped):
@@ -127,7 +93,6 @@ def reduced_model(case, cut: str = "internal") -> tuple[ReducedModel, object]:
     arrays["row_pantograph"] = owner
     if cut == "external":
         _cut_out_pantographs(model)
-    trajectory = system.planned_trajectory()
     time = np.arange(model.steps) * system.dt
     speed_kmh = 3.6 * trajectory.speed(time)
     arrays["step.uplift"] = np.column_stack([p.uplift.force(speed_kmh) for p in system.lumped])  # N

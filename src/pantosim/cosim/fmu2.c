@@ -58,7 +58,7 @@ typedef struct {
     pc_call call[2]; /* static, dynamic */
     pc_work work;
     double *load, *response, *out_gap, *out_collector;
-    const int64_t *row_pantograph, *collector, *lowest, *step_dofs;
+    const int64_t *row_pantograph, *collector, *lowest, *step_dofs, *step_lo, *step_hi;
     const double *car_k, *car_c, *uplift, *position, *step_weights, *step_surface, *step_rself, *step_load;
     int64_t *heads;
     Dynamic now;
@@ -199,8 +199,7 @@ static int bind(Model *m)
         snprintf(name, sizeof name, "%s.structure_cross", prefix);
         c->structure_cross = reals(m, name, m->n_fix * m->n_dofs, &ok);
         c->structure_shapes = shapes->f;
-        c->collector = integers(m, "collector", m->n_r, &ok), c->mode_lo = integers(m, "mode_lo", m->n_r, &ok);
-        c->mode_hi = integers(m, "mode_hi", m->n_r, &ok), c->stiffness = reals(m, "stiffness", m->n_r, &ok);
+        c->collector = integers(m, "collector", m->n_r, &ok), c->stiffness = reals(m, "stiffness", m->n_r, &ok);
         if (!ok)
             return 0;
     }
@@ -212,6 +211,8 @@ static int bind(Model *m)
     m->car_k = reals(m, "car_stiffness", m->d, &ok), m->car_c = reals(m, "car_damping", m->d, &ok);
     m->uplift = uplift->f, m->position = reals(m, "step.position", m->steps * m->n_p, &ok);
     m->lowest = integers(m, "pantograph_lowest", m->n_p, &ok), m->step_dofs = dofs->q;
+    m->step_lo = integers(m, "step.mode_lo", m->steps * m->n_r, &ok);
+    m->step_hi = integers(m, "step.mode_hi", m->steps * m->n_r, &ok);
     m->step_weights = reals(m, "step.weights", m->steps * m->n_r * 4, &ok);
     m->step_surface = reals(m, "step.surface", m->steps * m->n_r, &ok);
     m->step_rself = reals(m, "step.self_residual", m->steps * m->n_r, &ok);
@@ -222,7 +223,10 @@ static int bind(Model *m)
         if (m->lowest[p] < 0 || m->lowest[p] >= m->d)
             return 0;
     for (int64_t r = 0; r < m->n_r; r++)
-        if (m->collector[r] >= m->d || m->row_pantograph[r] >= m->n_p || m->call[1].mode_hi[r] > m->m)
+        if (m->collector[r] >= m->d || m->row_pantograph[r] >= m->n_p)
+            return 0;
+    for (int64_t k = 0; k < m->steps * m->n_r; k++)
+        if (m->step_lo[k] < 0 || m->step_hi[k] > m->m || m->step_lo[k] > m->step_hi[k])
             return 0;
     for (int64_t k = 0; k < m->steps * m->n_r * 4; k++)
         if (dofs->q[k] < 0 || dofs->q[k] >= m->n_dofs)
@@ -267,6 +271,8 @@ static int64_t run_step(Model *m, int kind, int64_t step)
     c.rweights = m->step_weights + step * m->n_r * 4;
     c.surface = m->step_surface + step * m->n_r;
     c.rself = m->step_rself + step * m->n_r;
+    c.mode_lo = m->step_lo + step * m->n_r;
+    c.mode_hi = m->step_hi + step * m->n_r;
     const double *load = m->step_load + step * m->d;
     double t = step * m->dt;
     for (int64_t k = 0; k < m->d; k++)

@@ -499,6 +499,22 @@ class Stepper:
             rise[:, n_moving:] = np.einsum("fngk,ngk,ng->nf", residual[:, force_dofs], force_weights, values)
         return rise
 
+    def whole_line(self, chunk: Chunk) -> dict:
+        """The kernel's inputs with every part stepped at once, their modes stacked: for a model
+        exported to the C core (``cosim.export``), which steps every part throughout. A part
+        not yet reached stays exactly at rest, as here; one already left vibrates on, under no
+        row. Returns the static and the dynamic operators (``coef, modes, chain, structure``)
+        and the rows of the chunk's steps in the stack's numbering: DOFs, weights, surface and
+        self-residual, and each row's modes at each step (lo, hi)."""
+        if len(self.system.moving_forces):
+            raise ValueError("the whole line is exported for lumped pantographs only")
+        group = self._group(tuple(range(len(self._parts))))
+        rows = self._gathered(group, chunk.row_dofs, chunk.row_weights, chunk.row_surface,
+                              np.arange(self.system.rows.count))
+        lo, hi = self._point_modes(group, chunk.row_dofs, chunk.row_weights)
+        return {"static": self._operators(group, "static"), "dynamic": self._operators(group, "dynamic"),
+                "rows": (*rows, lo, hi)}
+
     def _work(self, group: _Group, n_rows: int) -> _kernel.Work:
         """The group's kernel scratch for a call of ``n_rows`` rows (made once per row count)."""
         if n_rows not in group.scratch:
