@@ -189,7 +189,7 @@ static void update_and_predict(const pc_call *c, pc_state *s, pc_work *w, double
     }
 }
 
-int64_t pc_run_steps(const pc_call *c, pc_state *s, pc_out *out, pc_work *w, int64_t n)
+int64_t pc_run_steps(const pc_call *c, pc_state *s, pc_out *out, pc_work *w, int64_t n, int predicted)
 {
     const int64_t m = c->m, d = c->d, n_r = c->n_r, n_fix = c->n_fix, n_mov = n_r - n_fix;
     const double dt = c->dt, beta = c->beta, gamma = c->gamma, alpha = c->alpha, weight = c->weight;
@@ -199,7 +199,8 @@ int64_t pc_run_steps(const pc_call *c, pc_state *s, pc_out *out, pc_work *w, int
         for (int64_t j = c->mode_hi[r]; j < m; j++)  /* a row's shapes are zero past its modes */
             w->shapes[r * m + j] = 0.0;
     }
-    predict(c, s, w);
+    if (!predicted)  /* else the last call's final pass left the prediction in w */
+        predict(c, s, w);
     for (int64_t i = 0; i < n; i++) {
         /* pantographs: Newmark prediction and response without contact */
         for (int64_t k = 0; k < d; k++) {

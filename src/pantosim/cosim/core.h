@@ -47,7 +47,9 @@ typedef struct {
 } pc_work;
 
 /* Advance n steps; returns −1, or the step at which the run diverged (a non-finite or runaway
- * gap, or an active set that did not settle). */
-int64_t pc_run_steps(const pc_call *call, pc_state *state, pc_out *out, pc_work *work, int64_t n);
+ * gap, or an active set that did not settle). ``predicted``: the work already holds the
+ * prediction of the first step (the previous call's last pass made it, with these coefficients
+ * and this state); else it is made from the state. */
+int64_t pc_run_steps(const pc_call *call, pc_state *state, pc_out *out, pc_work *work, int64_t n, int predicted);
 
 #endif

@@ -51,6 +51,7 @@ typedef struct {
     fmi2CallbackFunctions cb;
     fmi2String instance;
     int logging, initialised, failed, external, hold;
+    int predicted; /* the work holds the next dynamic step's prediction (fresh after each dynamic step) */
     Array arrays[MAX_ARRAYS];
     int n_arrays;
     int64_t m, d, n_r, n_fix, n_dofs, steps, n_p;
@@ -294,7 +295,9 @@ static int64_t run_step(Model *m, int kind, int64_t step)
     c.panto_load = m->load, c.panto_response = m->response;
     pc_state state = {s->eta, s->deta, s->ddeta, s->fprev, s->q, s->dq, s->ddq, s->qload_prev, s->active, &s->solves};
     pc_out out = {m->out_gap, m->out_collector};
-    return pc_run_steps(&c, &state, &out, &m->work, 1);
+    int64_t failed = pc_run_steps(&c, &state, &out, &m->work, 1, kind == 1 && m->predicted);
+    m->predicted = kind == 1;  /* a static step's last pass predicted with the static coefficients */
+    return failed;
 }
 
 static double wire_height(Model *m, int64_t p)
@@ -434,6 +437,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     memset(s->fprev, 0, m->m * 8), memset(s->q, 0, m->d * 8), memset(s->dq, 0, m->d * 8);
     memset(s->ddq, 0, m->d * 8), memset(s->qload_prev, 0, m->d * 8), memset(s->active, 1, m->n_r);
     s->step = 0, s->solves = 0, s->time = 0.0;
+    m->predicted = 0;
     if (run_step(m, 0, 0) >= 0) {
         m->failed = 1;
         return fail(m, "%s", "no consistent static equilibrium with the contacts");
@@ -519,14 +523,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean new_s
 
 /* ------------------------------------------------------------------ state */
 
-static int64_t state_doubles(const Model *m) { return 3 + 4 * m->m + 4 * m->d + m->n_r + 3 * m->n_p; }
+/* a state: step, solves, time, whether predicted; the modes' η, η', η'', fprev and the next
+ * step's prediction (upred, vpred, free); the chains; the active set; the inputs */
+static int64_t state_doubles(const Model *m) { return 4 + 7 * m->m + 4 * m->d + m->n_r + 3 * m->n_p; }
 
 static void pack(const Model *m, double *out)
 {
     const Dynamic *s = &m->now;
-    *out++ = (double)s->step, *out++ = (double)s->solves, *out++ = s->time;
-    const double *parts[] = {s->eta, s->deta, s->ddeta, s->fprev};
-    for (int k = 0; k < 4; k++, out += m->m)
+    *out++ = (double)s->step, *out++ = (double)s->solves, *out++ = s->time, *out++ = m->predicted;
+    const double *parts[] = {s->eta, s->deta, s->ddeta, s->fprev, m->work.upred, m->work.vpred, m->work.free_};
+    for (int k = 0; k < 7; k++, out += m->m)
         memcpy(out, parts[k], m->m * 8);
     const double *chain[] = {s->q, s->dq, s->ddq, s->qload_prev};
     for (int k = 0; k < 4; k++, out += m->d)
@@ -544,9 +550,10 @@ static int unpack(Model *m, const double *in)
     if (!(in[0] >= 0 && in[0] < m->steps && in[1] >= 0))
         return 0;
     s->step = (int64_t)in[0], s->solves = (int64_t)in[1], s->time = in[2];
-    in += 3;
-    double *parts[] = {s->eta, s->deta, s->ddeta, s->fprev};
-    for (int k = 0; k < 4; k++, in += m->m)
+    int predicted = in[3] != 0.0;
+    in += 4;
+    double *parts[] = {s->eta, s->deta, s->ddeta, s->fprev, m->work.upred, m->work.vpred, m->work.free_};
+    for (int k = 0; k < 7; k++, in += m->m)
         memcpy(parts[k], in, m->m * 8);
     double *chain[] = {s->q, s->dq, s->ddq, s->qload_prev};
     for (int k = 0; k < 4; k++, in += m->d)
@@ -556,7 +563,7 @@ static int unpack(Model *m, const double *in)
     double *cars[] = {s->car_z, s->car_v, s->car_since};
     for (int k = 0; k < 3; k++, in += m->n_p)
         memcpy(cars[k], in, m->n_p * 8);
-    m->initialised = 1, m->failed = 0;
+    m->initialised = 1, m->failed = 0, m->predicted = predicted;  /* and the same prediction */
     return 1;
 }
 

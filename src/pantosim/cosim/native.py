@@ -70,7 +70,7 @@ def _library() -> ctypes.CDLL:
     library = ctypes.CDLL(str(compile_core(folder)))
     library.pc_run_steps.restype = ctypes.c_int64
     library.pc_run_steps.argtypes = [ctypes.POINTER(Call), ctypes.POINTER(State), ctypes.POINTER(Out),
-                                     ctypes.POINTER(Work), ctypes.c_int64]
+                                     ctypes.POINTER(Work), ctypes.c_int64, ctypes.c_int]
     return library
 
 
@@ -117,6 +117,6 @@ def run_steps(coef, modes, chain, rows, loads, structure, state, out) -> int:
     work = Work(*(_pointer(a, _D, f64, written=True) for a in scratch))
     try:
         return int(_library().pc_run_steps(ctypes.byref(call), ctypes.byref(kernel_state), ctypes.byref(outputs),
-                                           ctypes.byref(work), n))
+                                           ctypes.byref(work), n, 0))
     finally:
         _pointer.keep.clear()
