@@ -165,6 +165,12 @@ class Simulator:
 
     # ------------------------------------------------------------------ where it stands
     @property
+    def stepper(self):
+        """The solver's ``Stepper`` (``solvers.base``), for tools built on a case's model, such as
+        the FMU export; stepping it directly bypasses the Simulator's history."""
+        return self._stepper
+
+    @property
     def step(self) -> int:
         """Index of the last completed step (0: the static start)."""
         return self._step

@@ -55,7 +55,7 @@ def reduced_model(case, cut: str = "internal") -> tuple[ReducedModel, object]:
     system = sim.system
     trajectory = system.planned_trajectory()
     chunk = system.chunk(0, sim.n_steps, trajectory, system.base_motions())  # the car bodies still
-    inputs = sim._stepper.whole_line(chunk)
+    inputs = sim.stepper.whole_line(chunk)
     sim.advance()
     result = sim.result()
     model = ReducedModel(dt=float(system.dt), steps=int(sim.n_steps))
