@@ -1,8 +1,7 @@
-"""A case's reduced model for the C core, recorded from a run of the modal solver: the
-operators of the static start and of a dynamic step, and the geometry of every step along the
-case's own trajectory (the contact rows' DOFs, weights, surface heights and residual
-flexibility). The car bodies are left still in the recording; the FMU drives them from its
-inputs. SI units.
+"""A case's reduced model for the C core, from the modal solver: the operators of the static
+start and of a dynamic step, and the geometry of every step along the case's own trajectory
+(the contact rows' DOFs, weights, surface heights, residual flexibility and modes). The car
+bodies are still in it; the FMU drives them from its inputs. SI units.
 
 The inputs are those the modal solver gives its numba kernel, with every part (every anchor
 section of a line) stepped at once: the core steps what the kernel steps. Moving-force
