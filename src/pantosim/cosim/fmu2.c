@@ -49,7 +49,7 @@ typedef struct {
 
 typedef struct {
     fmi2CallbackFunctions cb;
-    fmi2String instance;
+    char *instance; /* a copy: the host's string need not outlive the call */
     int logging, initialised, failed, external, hold;
     int predicted; /* the work holds the next dynamic step's prediction (fresh after each dynamic step) */
     Array arrays[MAX_ARRAYS];
@@ -346,10 +346,17 @@ fmi2Component fmi2Instantiate(fmi2String instance, fmi2Type type, fmi2String gui
         return NULL;
     if (callbacks)
         m->cb = *callbacks;
-    m->instance = instance;
+    size_t length = instance ? strlen(instance) : 0;
+    m->instance = malloc(length + 1);
+    if (!m->instance) {
+        free(m);
+        return NULL;
+    }
+    memcpy(m->instance, instance ? instance : "", length + 1);
     m->logging = logging;
     if (type != fmi2CoSimulation) {
         say(m, fmi2Error, "logStatusError", "this FMU is for co-simulation only");
+        free(m->instance);
         free(m);
         return NULL;
     }
@@ -402,7 +409,7 @@ static void release(Model *m)
                      m->work.qfree, m->work.h, m->work.d0, m->work.mult, m->work.gap, m->work.kappa, m->work.force,
                      m->work.lcp, m->load, m->response, m->out_gap, m->out_collector, m->heads, m->now.eta,
                      m->now.deta, m->now.ddeta, m->now.fprev, m->now.q, m->now.dq, m->now.ddq, m->now.qload_prev,
-                     m->now.active, m->now.car_z, m->now.car_v, m->now.car_since, m->case_text};
+                     m->now.active, m->now.car_z, m->now.car_v, m->now.car_since, m->case_text, m->instance};
     for (size_t k = 0; k < sizeof owned / sizeof owned[0]; k++)
         free(owned[k]);
     free(m);
@@ -589,8 +596,10 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     (void)c;
-    free(*state);
-    *state = NULL;
+    if (state) {
+        free(*state);
+        *state = NULL;
+    }
     return fmi2OK;
 }
 
