@@ -140,7 +140,7 @@ static int read_model(Model *m, const char *path)
 static const double *reals(Model *m, const char *name, int64_t size, int *ok)
 {
     Array *a = find(m, name);
-    if (!a || !a->f || (size >= 0 && a->size != size)) {
+    if (!a || !a->f || a->size != size) {
         say(m, fmi2Error, "logStatusError", "the model file has no array %s of %lld values", name, (long long)size);
         *ok = 0;
         return NULL;

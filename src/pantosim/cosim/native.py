@@ -74,18 +74,15 @@ def _library() -> ctypes.CDLL:
     return library
 
 
-def _pointer(array: np.ndarray, kind, dtype, *, written: bool = False):
+def _pointer(array: np.ndarray, kind, dtype, keep: list, *, written: bool = False):
     """A pointer to ``array``'s data, which must be C-ordered of ``dtype`` (those written in
-    place cannot be copied)."""
+    place cannot be copied); a copy made here is kept in ``keep`` until the call returns."""
     if array.dtype != dtype or not array.flags.c_contiguous:
         if written:
             raise ValueError(f"an array written in place must be C-contiguous {np.dtype(dtype)}")
         array = np.ascontiguousarray(array, dtype=dtype)
-    _pointer.keep.append(array)  # alive until the call returns
+    keep.append(array)
     return array.ctypes.data_as(kind)
-
-
-_pointer.keep = []
 
 
 def run_steps(coef, modes, chain, rows, loads, structure, state, out) -> int:
@@ -97,26 +94,28 @@ def run_steps(coef, modes, chain, rows, loads, structure, state, out) -> int:
     n, n_r = out.gap.shape
     m, d = len(modes.inv_s), len(state.q)
     f64, i64 = np.float64, np.int64
+    keep: list = []  # the arrays behind the pointers, alive until the call returns
+
+    def at(array, kind, dtype, written=False):
+        return _pointer(array, kind, dtype, keep, written=written)
+
     call = Call(coef.dt, coef.alpha, coef.beta, coef.gamma, coef.a0, coef.a1, coef.weight,
                 modes.phi.shape[0], m, modes.band.shape[1],
-                *(_pointer(a, _D, f64) for a in (modes.phi, modes.inv_s, modes.omega2, modes.cmod, modes.band)),
-                d, *(_pointer(a, _D, f64) for a in chain),
+                *(at(a, _D, f64) for a in (modes.phi, modes.inv_s, modes.omega2, modes.cmod, modes.band)),
+                d, *(at(a, _D, f64) for a in chain),
                 n_r, structure.shapes.shape[0],
-                *(_pointer(a, _I, i64) for a in (rows.collector, rows.dofs, rows.mode_lo, rows.mode_hi)),
-                *(_pointer(a, _D, f64) for a in (rows.stiffness, rows.weights, rows.surface, rows.self_residual,
+                *(at(a, _I, i64) for a in (rows.collector, rows.dofs, rows.mode_lo, rows.mode_hi)),
+                *(at(a, _D, f64) for a in (rows.stiffness, rows.weights, rows.surface, rows.self_residual,
                                                  loads.pantograph, loads.pantograph_response, structure.shapes,
                                                  structure.h, structure.cross)))
-    kernel_state = State(*(_pointer(a, _D, f64, written=True) for a in (state.eta, state.deta, state.ddeta,
+    kernel_state = State(*(at(a, _D, f64, written=True) for a in (state.eta, state.deta, state.ddeta,
                                                                         state.fprev, state.q, state.dq, state.ddq,
                                                                         state.qload_prev)),
-                         _pointer(state.active.view(np.uint8), _U, np.uint8, written=True),
-                         _pointer(state.solves, _I, i64, written=True))
-    outputs = Out(_pointer(out.gap, _D, f64, written=True), _pointer(out.collector, _D, f64, written=True))
+                         at(state.active.view(np.uint8), _U, np.uint8, written=True),
+                         at(state.solves, _I, i64, written=True))
+    outputs = Out(at(out.gap, _D, f64, written=True), at(out.collector, _D, f64, written=True))
     scratch = [np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(n_r, 1), m)), np.zeros(d), np.zeros(d),
                np.zeros(d), np.zeros((n_r, n_r)), *(np.zeros(n_r) for _ in range(5)), np.zeros((n_r, n_r + 1))]
-    work = Work(*(_pointer(a, _D, f64, written=True) for a in scratch))
-    try:
-        return int(_library().pc_run_steps(ctypes.byref(call), ctypes.byref(kernel_state), ctypes.byref(outputs),
-                                           ctypes.byref(work), n, 0))
-    finally:
-        _pointer.keep.clear()
+    work = Work(*(at(a, _D, f64, written=True) for a in scratch))
+    return int(_library().pc_run_steps(ctypes.byref(call), ctypes.byref(kernel_state), ctypes.byref(outputs),
+                                       ctypes.byref(work), n, 0))
