@@ -1,4 +1,4 @@
-"""Banded symmetric positive-definite matrices.
+"""Banded matrices: symmetric positive-definite ones factored by Cholesky, indefinite ones by LU.
 
 With DOFs numbered along the line, the catenary's stiffness and the direct solver's effective
 matrix are banded (bandwidth 3 for the rigid bar), so LAPACK's banded Cholesky factors them in
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 import scipy.sparse as sp
 from numba import njit
 
@@ -23,6 +24,34 @@ def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
     bands = np.zeros((bandwidth + 1, matrix.shape[0]))
     np.add.at(bands, (bandwidth + coo.row - coo.col, coo.col), coo.data)
     return bands
+
+
+def bandwidth(matrix: sp.spmatrix) -> int:
+    """The largest |i − j| of a stored entry."""
+    coo = matrix.tocoo()
+    return int(np.abs(coo.row - coo.col).max(initial=0))
+
+
+class BandedLU:
+    """LU factor with partial pivoting of a square sparse banded matrix (LAPACK gbtrf), for
+    matrices that are symmetric but indefinite, such as K − σM between eigenvalues."""
+
+    def __init__(self, matrix: sp.spmatrix):
+        coo = matrix.tocoo()
+        self.width = bandwidth(coo)
+        w = self.width
+        bands = np.zeros((3 * w + 1, matrix.shape[0]))  # gbtrf's storage: w extra rows for the fill of pivoting
+        np.add.at(bands, (2 * w + coo.row - coo.col, coo.col), coo.data)
+        self._factor, self._pivots, info = scipy.linalg.lapack.dgbtrf(bands, w, w)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"the matrix is singular (zero pivot {info})")
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """matrix⁻¹ · rhs for a vector (n,) or a block (n, k)."""
+        x, info = scipy.linalg.lapack.dgbtrs(self._factor, self.width, self.width, rhs, self._pivots)
+        if info != 0:
+            raise ValueError(f"gbtrs refused argument {-info}")
+        return x
 
 
 class BandedCholesky:

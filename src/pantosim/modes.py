@@ -4,14 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
-from scipy.sparse.linalg import eigsh
+from scipy.sparse.linalg import LinearOperator, eigsh, splu
 
 from .cache import cached, fingerprint
-from .linalg import BandedCholesky
+from .linalg import BandedCholesky, BandedLU, bandwidth
 
 DENSE_LIMIT = 800  # below this many DOFs a dense eigensolver is quicker and exact
-DENSE_CUTOFF_LIMIT = 6000  # up to this many DOFs, a catenary of wires gets its modes from one dense solve
+DENSE_CUTOFF_LIMIT = 6000  # up to this many DOFs a catenary of wires may fall back on one dense solve
+SLICED_LIMIT = 20000  # DOFs of a catenary of wires whose modes slicing finds in a minute or two (1.25 km at 0.25 m)
 FIRST_BATCH = 32
+SLICE_MODES = 100  # modes sought per slice of the spectrum (measured flat from 60 to 150 on EN 50318's model)
+SLICE_MAX = 1.5  # a slice with more than this times SLICE_MODES is split
+SLICE_SPARE = 0.3  # Ritz pairs sought beyond a slice's count, as a share of it (and 10 more)
+SLICE_TOLERANCE = 1e-8  # relative residual and M-orthogonality a sliced solution must reach
+SLICE_BASIS = 400  # Lanczos vectors held for a slice, about (twice its sought pairs and more)
+BANDED_LU_WIDTH = 64  # half-bandwidths up to this take LAPACK's banded LU (3× quicker solves than SuperLU)
 
 
 def catenary_modes(catenary, *, count: int | None = None, cutoff_hz: float | None = None):
@@ -67,10 +74,15 @@ def _solve(catenary, count, cutoff_hz):
     n = k.shape[0]
     if count is not None:
         return _lowest(k, m, min(count, n))
-    if catenary.dense_modes and n <= DENSE_CUTOFF_LIMIT:
+    top = (2 * np.pi * cutoff_hz) ** 2
+    if catenary.dense_modes and n > DENSE_LIMIT:
         # a catenary of wires has as many modes as strings, in proportion to f: to a cut-off,
-        # a good share of its DOFs. One dense solve for all of them takes seconds where growing
-        # Lanczos batches took minutes
+        # a good share of its DOFs. Growing Lanczos batches around zero take minutes for them,
+        # one dense solve tens of seconds and n² memory; slices of the spectrum take seconds
+        sliced = _sliced_to(k, m, top)
+        if sliced is not None:
+            return sliced
+    if catenary.dense_modes and n <= DENSE_CUTOFF_LIMIT:
         return _dense_to(k, m, cutoff_hz)
     wanted = min(n, FIRST_BATCH)
     while True:
@@ -87,6 +99,117 @@ def _dense_to(k, m, cutoff_hz: float):
     top = (2 * np.pi * cutoff_hz) ** 2
     values, vectors = scipy.linalg.eigh(k.toarray(), m.toarray(), subset_by_value=(-np.inf, top))
     return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), np.ascontiguousarray(vectors)
+
+
+def count_below(k, m, shift: float) -> int | None:
+    """How many eigenvalues of K φ = λ M φ lie below ``shift``: by Sylvester's law of inertia,
+    the negative pivots of K − shift·M factored as LDLᵀ (LU without pivoting, whose U has D on
+    its diagonal). None if the factorisation had to pivot or broke down."""
+    try:
+        lu = splu((k - shift * m).tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+    except RuntimeError:  # an exactly zero pivot
+        return None
+    identity = np.arange(k.shape[0])
+    pivots = lu.U.diagonal()
+    if not (np.array_equal(lu.perm_r, identity) and np.array_equal(lu.perm_c, identity)
+            and np.all(np.isfinite(pivots)) and np.all(pivots != 0)):
+        return None
+    return int(np.count_nonzero(pivots < 0))
+
+
+def _slice_edges(k, m, top: float, total: int) -> list[tuple[float, int]] | None:
+    """Edges (λ, eigenvalues below λ) that cut [0, top] into slices of about SLICE_MODES each:
+    first guessed as for strings (the count grows as ω), then halved where a slice holds more
+    than SLICE_MAX times that. The lowest edge lies below zero, where nothing should be."""
+    pieces = max(1, int(np.ceil(total / SLICE_MODES)))
+    floor = -1e-3 * top
+    edges = [(floor, count_below(k, m, floor))]
+    edges += [(top * (i / pieces) ** 2, count_below(k, m, top * (i / pieces) ** 2)) for i in range(1, pieces)]
+    edges.append((top, total))
+    if edges[0][1] != 0:
+        return None  # a negative eigenvalue: not a stable structure, or the count failed
+    i = 0
+    while i < len(edges) - 1:
+        (a, below_a), (b, below_b) = edges[i], edges[i + 1]
+        if below_a is None or below_b is None or below_b < below_a:
+            return None
+        if below_b - below_a > SLICE_MAX * SLICE_MODES and b - a > 1e-9 * top:
+            middle = 0.5 * (a + b)
+            edges.insert(i + 1, (middle, count_below(k, m, middle)))
+        else:
+            i += 1
+    return edges
+
+
+def _slice(k, m, a: float, b: float, want: int):
+    """The ``want`` eigenpairs with a ≤ λ < b, by shift-invert Lanczos about the slice's middle
+    (a banded LU of K − σM); None if they are not found."""
+    n = k.shape[0]
+    shift = 0.5 * (a + b)
+    shifted = (k - shift * m).tocsc()
+    try:  # a catenary's DOFs run along the line, so K − σM is banded; a wide band takes a sparse LU
+        solve = (BandedLU(shifted) if bandwidth(shifted) <= BANDED_LU_WIDTH else splu(shifted)).solve
+    except (np.linalg.LinAlgError, RuntimeError):  # the shift hit an eigenvalue
+        return None
+    inverse = LinearOperator((n, n), matvec=solve, dtype=float)
+    start = np.random.default_rng(0).random(n)  # reproducible to the last bit (ARPACK starts at random)
+    sought = min(n - 1, want + int(SLICE_SPARE * want) + 10)
+    while True:
+        values, vectors = eigsh(k, k=sought, M=m, sigma=shift, OPinv=inverse, which="LM", v0=start)
+        inside = (values >= a) & (values < b)
+        found = int(np.count_nonzero(inside))
+        if found == want:
+            return values[inside], vectors[:, inside]
+        if found > want or sought == n - 1:
+            return None  # the count and the Lanczos disagree
+        sought = min(n - 1, 2 * sought)  # the slice's eigenvalues lie lopsided about the shift
+
+
+def _sliced_to(k, m, top: float):
+    """Every mode with ω² < top by spectrum slicing: the inertia of K − λM counts the eigenvalues
+    below each edge λ, and shift-invert Lanczos finds each slice's own, so that the counts check
+    that none is missed. Pairs of close eigenvalues split by an edge are made M-orthogonal by a
+    Rayleigh–Ritz step. None if a check fails (the caller falls back on a slower solver)."""
+    total = count_below(k, m, top)
+    if total == 0:
+        return np.zeros(0), np.zeros((k.shape[0], 0))
+    edges = None if total is None else _slice_edges(k, m, top, total)
+    if edges is None:
+        return None
+    values, shapes = np.empty(total), np.empty((k.shape[0], total))  # filled slice by slice, in ascending order
+    for (a, below_a), (b, below_b) in zip(edges[:-1], edges[1:]):
+        if below_b > below_a:
+            found = _slice(k, m, a, b, below_b - below_a)
+            if found is None:
+                return None
+            order = np.argsort(found[0], kind="stable")
+            values[below_a:below_b], shapes[:, below_a:below_b] = found[0][order], found[1][:, order]
+    m_phi = m @ shapes
+    gram = shapes.T @ m_phi
+    if np.abs(gram - np.eye(total)).max() > SLICE_TOLERANCE:
+        shapes = shapes @ scipy.linalg.solve_triangular(scipy.linalg.cholesky(gram), np.eye(total))
+        values, rotation = scipy.linalg.eigh(shapes.T @ (k @ shapes))
+        shapes = shapes @ rotation
+        m_phi = m @ shapes
+    norms = np.sqrt(np.einsum("ij,ij->j", shapes, m_phi))
+    shapes /= norms
+    m_phi /= norms
+    if not _residuals_hold(k, shapes, m_phi, values):
+        return None
+    return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), shapes
+
+
+def _residuals_hold(k, shapes, m_phi, values, block: int = 256) -> bool:
+    """Whether ‖Kφ − λMφ‖ ≤ SLICE_TOLERANCE (‖Kφ‖ + |λ| ‖Mφ‖) for every pair, a block of
+    columns at a time (to hold one block of Kφ, not all)."""
+    for start in range(0, len(values), block):
+        part = slice(start, start + block)
+        k_phi, m_part, lam = k @ shapes[:, part], m_phi[:, part], values[part]
+        scale = np.linalg.norm(k_phi, axis=0) + np.abs(lam) * np.linalg.norm(m_part, axis=0)
+        if not np.all(np.linalg.norm(k_phi - m_part * lam, axis=0) <= SLICE_TOLERANCE * scale):
+            return False
+    return True
 
 
 def _lowest(k, m, count: int):
@@ -122,11 +245,11 @@ def residual_band(catenary, freqs, shapes, *, chunk: int = 256) -> np.ndarray:
     factor = BandedCholesky(catenary.stiffness)
     scaled = shapes / (2 * np.pi * freqs) ** 2  # Φ Λ⁻¹
 
-    def columns(index):
+    def columns(index, rows=slice(None)):
         unit = np.zeros((n, len(index)))
         unit[index, np.arange(len(index))] = 1.0
-        full = factor.solve(unit)
-        return full, full - scaled @ shapes[index].T
+        full = factor.solve(unit)[rows]
+        return full, full - scaled[rows] @ shapes[index].T
 
     probes = np.unique(np.linspace(0, n - 1, 17).astype(np.int64))
     full, residual = columns(probes)
@@ -140,11 +263,12 @@ def residual_band(catenary, freqs, shapes, *, chunk: int = 256) -> np.ndarray:
     band = np.zeros((n, 2 * half + 1))
     for start in range(0, n, chunk):
         index = np.arange(start, min(n, start + chunk))
-        _, residual = columns(index)
+        first = max(0, start - half)  # only the rows the band keeps
+        _, residual = columns(index, slice(first, min(n, index[-1] + half + 1)))
         for offset in range(-half, half + 1):  # G[i, j] with j − i = offset
             i = index - offset
             valid = (i >= 0) & (i < n)
-            band[i[valid], offset + half] = residual[i[valid], np.flatnonzero(valid)]
+            band[i[valid], offset + half] = residual[i[valid] - first, np.flatnonzero(valid)]
     return band
 
 

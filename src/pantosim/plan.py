@@ -27,7 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .catenary import TYPES
-from .modes import BAND_ENTRIES, DENSE_CUTOFF_LIMIT, DENSE_LIMIT
+from .modes import BAND_ENTRIES, DENSE_CUTOFF_LIMIT, DENSE_LIMIT, SLICE_BASIS, SLICED_LIMIT
 from .span import WAVE_SPEED_SHARE, gradient_problems
 from .train import case_trajectory, steps_until
 
@@ -71,14 +71,15 @@ def chosen_solver(case, solver: str | None = None) -> str:
     more than AUTO_MAX_MODES modes, or the modal model would not fit in memory where the direct
     one would: the modal set-up grows as n·m in memory and n·m² in time for a bar of n DOFs and
     m modes (both in proportion to its length), the direct solver's as n, at O(n) per step. A
-    catenary of wires small enough for one dense eigensolution takes the modal solver whatever
-    its modes: its set-up is bounded, and its steps several times cheaper than the direct ones."""
+    catenary of wires of up to SLICED_LIMIT DOFs per section takes the modal solver whatever its
+    modes: spectrum slicing bounds its set-up, and its steps are several times cheaper than the
+    direct ones."""
     solver = solver or case.run.solver
     if solver != "auto":
         return solver
     size = case.catenary.size(case.run.mode_cutoff_hz)
-    dense = size.dense_modes and size.section_dofs <= DENSE_CUTOFF_LIMIT  # one dense eigensolution
-    if size.section_modes > AUTO_MAX_MODES and not dense:
+    sliced = size.dense_modes and size.section_dofs <= SLICED_LIMIT  # modes by spectrum slicing
+    if size.section_modes > AUTO_MAX_MODES and not sliced:
         return "direct"
     max_bytes = limits()[1]
     if footprint(case, "modal").bytes > max_bytes >= footprint(case, "direct").bytes:
@@ -141,8 +142,12 @@ def _modal_memory(size) -> tuple[float, float, int]:
     m, n_k, m_k, s_k = size.modes, size.section_dofs, size.section_modes, size.section_supports
     distinct = size.distinct_dofs / max(n_k, 1)  # distinct bars, counted as the largest
     live = 0 if size.sections == 1 else LIVE_SECTIONS
-    dense = n_k <= DENSE_LIMIT or (size.dense_modes and n_k <= DENSE_CUTOFF_LIMIT)
-    eigen = 4 * n_k * n_k if dense else 4 * n_k * m_k + 12 * n_k  # dense eigh, or Lanczos
+    if n_k <= DENSE_LIMIT:
+        eigen = 4 * n_k * n_k  # dense eigh
+    elif size.dense_modes:  # slices: the shapes, M·Φ and a block of K·Φ, the Gram matrix and a Rayleigh–Ritz
+        eigen = 3 * n_k * m_k + 3 * m_k * m_k + SLICE_BASIS * n_k
+    else:
+        eigen = 4 * n_k * m_k + 12 * n_k  # Lanczos
     band = min(BAND_ENTRIES, n_k * (2 * n_k - 1))  # the residual flexibility's band, at most its cap
     kept = (distinct + live**2) * n_k * m_k + (distinct + live) * band  # the stack is block-diagonal
     mesh = max(eigen, n_k * m_k + band + SOLVE_BLOCK * n_k) + kept

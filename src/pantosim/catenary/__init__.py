@@ -12,7 +12,7 @@ Every point on the structure is a combination of POINT_DOFS dynamic DOFs (a Herm
 element's end displacements and rotations). DOFs are numbered along x, so that the matrices
 are banded and the residual flexibility of the modal solver is local in DOF numbers. A model
 whose modes to a cut-off are a good share of its DOFs (a catenary of wires) says so with
-``dense_modes = True``: they then come from one dense eigensolution (``modes``).
+``dense_modes = True``: they then come from spectrum slicing (``modes``).
 """
 
 from __future__ import annotations

@@ -130,7 +130,7 @@ class Catenary(Protocol):
     support_x: np.ndarray  # m, x of every support (for uplift outputs)
     support_dofs: np.ndarray  # dynamic DOF of each support's vertical displacement, −1 if held
     fixed_rows: FixedRows  # unilateral elements of the structure (none for a rigid bar)
-    dense_modes: bool  # its modes to a cut-off are a good share of its DOFs: one dense eigensolution
+    dense_modes: bool  # its modes to a cut-off are a good share of its DOFs: spectrum slicing
 
     @property
     def n_dofs(self) -> int: ...
@@ -204,7 +204,7 @@ class CatenarySize:
     joints: int = 0
     wear_knots: int = 0
     fixed_rows: int = 0  # the structure's unilateral rows (droppers)
-    dense_modes: bool = False  # its modes to a cut-off come from one dense eigensolution
+    dense_modes: bool = False  # its modes to a cut-off come from spectrum slicing
 
     @classmethod
     def one_part(cls, *, dofs: int, supports: int, point_masses: int, modes: int, **extra) -> CatenarySize:

@@ -287,11 +287,12 @@ def test_the_command_line_takes_a_flexible_case(tmp_path):
     assert refused.exit_code == 2 and "catenary.encumberance: unknown key; did you mean encumbrance?" in refused.output
 
 
-def test_auto_takes_the_modal_solver_for_a_catenary_of_wires_it_can_solve_densely():
+def test_auto_takes_the_modal_solver_for_a_catenary_of_wires_it_can_slice():
     from pantosim.plan import chosen_solver
 
     assert chosen_solver(case(flexible(), {"solver": "auto"})) == "modal"  # 4 800 DOFs, some 3 000 modes at 150 Hz
-    assert chosen_solver(case(flexible(element_length=0.25), {"solver": "auto"})) == "direct"  # 9 600 DOFs
+    assert chosen_solver(case(flexible(element_length=0.25), {"solver": "auto"})) == "modal"  # 9 600 DOFs
+    assert chosen_solver(case(flexible(element_length=0.05), {"solver": "auto"})) == "direct"  # 48 000 DOFs
 
 
 @pytest.mark.parametrize(("changes", "key", "reason"), [
