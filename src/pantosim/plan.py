@@ -34,7 +34,8 @@ from .train import case_trajectory, steps_until
 # a run that gets beyond these has run away, whatever its cause
 MAX_CONTACT_FORCE = 1e5  # N: ten tonnes
 MAX_DISPLACEMENT = 5.0  # m: beyond any pantograph's working range
-CHUNK_STEPS = 16384  # steps per geometry chunk and kernel call (a few MB of geometry)
+CHUNK_STEPS = 16384  # steps per geometry chunk and kernel call, at most
+CHUNK_ENTRIES = 2**18  # rows × steps of a chunk, at most: 8 MB per array of its rows' geometry
 DEFAULT_MAX_STEPS = 5e7
 FLOAT = 8  # bytes
 FIXED_BYTES = 16 * 2**20  # Python objects, caches and buffers of any run, however small
@@ -63,6 +64,12 @@ class Footprint:
 
 
 AUTO_MAX_MODES = 1500  # modes of one bar beyond which "auto" picks the direct solver
+
+
+def chunk_steps(rows: int) -> int:
+    """Steps per chunk for ``rows`` contact rows and moving forces: CHUNK_STEPS, or fewer where
+    a line's droppers make many rows, whose geometry every step carries."""
+    return int(min(CHUNK_STEPS, max(256, CHUNK_ENTRIES // max(rows, 1))))
 
 
 def chosen_solver(case, solver: str | None = None) -> str:
@@ -111,7 +118,8 @@ def footprint(case, solver: str | None = None) -> Footprint:
     full = output.histories == "full"
     per_step = 2 + pantographs + (2 * rows + forces if full else 0)
     histories = steps * (2 * per_step + 3 * pantographs + (3 * pantographs + rows + 1 if full else 0))
-    histories += CHUNK_STEPS * (10 * (rows + forces) + 2 * per_step + 2 * rows)  # a chunk's geometry, loads, outputs
+    chunk = chunk_steps(rows + forces)
+    histories += chunk * (10 * (rows + forces) + 2 * per_step + 2 * rows)  # a chunk's geometry, loads, outputs
     if size.sections > 1 and full and output.keeps("contact_force_by_section"):
         by_section = 2 * pantographs * size.sections * (steps // output.decimate + 1)  # and its copy
     else:
@@ -121,7 +129,7 @@ def footprint(case, solver: str | None = None) -> Footprint:
         "catenary.point_masses": FLOAT * 16 * 3 * size.point_masses,
         "catenary.joints": FLOAT * 16 * 3 * size.joints,
         "catenary.wear.wavelength": FLOAT * 12 * size.wear_knots,  # random wear's knots and its cubic
-        "run.probes": FLOAT * probes * (per_fixed_point + (3 * steps if full else 0) + 2 * CHUNK_STEPS),
+        "run.probes": FLOAT * probes * (per_fixed_point + (3 * steps if full else 0) + 2 * chunk),
         "run.dt": FLOAT * histories,
         "output.variables": FLOAT * by_section,
         # dense chain operators (mass, damping, stiffness, inverse, three Newmark folds) and the

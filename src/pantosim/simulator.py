@@ -8,7 +8,8 @@ between advances, save and restore its state, and take the result of what has ru
         sim.advance(steps=100)
     result = sim.result()
 
-The geometry and loads are computed per chunk of at most CHUNK_STEPS steps, so a long run's
+The geometry and loads are computed per chunk of at most CHUNK_STEPS steps (fewer for many
+rows, ``plan.chunk_steps``), so a long run's
 memory is that of the histories kept (without them, each pantograph's force and the train's
 position and speed: the zero-phase filter of the statistics takes the whole signal). Driving a
 case in chunks of any size, with or without a state round trip, gives the same numbers as one
@@ -34,11 +35,11 @@ from .case.schema import CarBodyHeight
 from .errors import CaseError, SimulationDiverged
 from .integrators import from_case
 from .plan import (
-    CHUNK_STEPS,
     MAX_CONTACT_FORCE,
     MAX_DISPLACEMENT,
     budget_problems,
     chosen_solver,
+    chunk_steps,
     limits,
     sanity,
 )
@@ -232,7 +233,7 @@ class Simulator:
         started, begin = time.perf_counter(), self._step
         while self._step < target:
             first = self._step + 1
-            last = min(target + 1, first + CHUNK_STEPS)
+            last = min(target + 1, first + chunk_steps(self.system.rows.count + len(self.system.moving_forces)))
             chunk = self._chunk(first, last)
             self._record(chunk, self._stepper.advance(chunk))
             self._step = last - 1
