@@ -292,7 +292,7 @@ int64_t pc_run_steps(const pc_call *c, pc_state *s, pc_out *out, pc_work *w, int
         for (int64_t f = 0; f < n_fix; f++) {
             int64_t r = n_mov + f;
             double total = 0.0;
-            for (int64_t j = 0; j < m; j++)
+            for (int64_t j = c->mode_lo[r]; j < c->mode_hi[r]; j++)  /* the row's part's modes: zero elsewhere */
                 total += AT(c->structure_shapes, f, m, j) * w->free_[j];
             w->d0[r] = -total - AT(c->surface, i, n_r, r);
             for (int64_t p = 0; p < n_mov; p++) {
@@ -317,10 +317,12 @@ int64_t pc_run_steps(const pc_call *c, pc_state *s, pc_out *out, pc_work *w, int
                 double total = 0.0;
                 for (int64_t r = 0; r < n_mov; r++)
                     total += w->shapes[r * m + j] * w->force[r];
-                for (int64_t f = 0; f < n_fix; f++)
-                    total += AT(c->structure_shapes, f, m, j) * w->force[n_mov + f];
                 s->fprev[j] = total;
             }
+            for (int64_t f = 0; f < n_fix; f++)  /* each taut row on its part's modes, in the same order */
+                if (w->force[n_mov + f] != 0.0)
+                    for (int64_t j = c->mode_lo[n_mov + f]; j < c->mode_hi[n_mov + f]; j++)
+                        s->fprev[j] += AT(c->structure_shapes, f, m, j) * w->force[n_mov + f];
             for (int64_t k = 0; k < d; k++)
                 s->qload_prev[k] = AT(c->panto_load, i, d, k);
             for (int64_t r = 0; r < n_r; r++)
@@ -334,7 +336,7 @@ int64_t pc_run_steps(const pc_call *c, pc_state *s, pc_out *out, pc_work *w, int
                     w->free_[j] -= c->inv_s[j] * w->shapes[r * m + j] * w->mult[r];
         for (int64_t f = 0; f < n_fix; f++)
             if (w->mult[n_mov + f] != 0.0)
-                for (int64_t j = 0; j < m; j++)
+                for (int64_t j = c->mode_lo[n_mov + f]; j < c->mode_hi[n_mov + f]; j++)
                     w->free_[j] -= c->inv_s[j] * AT(c->structure_shapes, f, m, j) * w->mult[n_mov + f];
         double c0 = n_mov > 0 ? w->mult[0] : 0.0, c1 = n_mov > 1 ? w->mult[1] : 0.0;
         int64_t row1 = n_mov > 1 ? 1 : 0;

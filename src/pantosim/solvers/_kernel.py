@@ -101,7 +101,9 @@ class Structure(NamedTuple):
     """The structure's own unilateral rows (droppers): the last F rows of every call. They do
     not move, so their mode shapes, their sensitivities among themselves and their flexibility
     to every DOF are known before the run (for the call's coefficients): a step reads each
-    moving row's coupling to them at its four DOFs, and costs F·m for their free gaps."""
+    moving row's coupling to them at its four DOFs, and for their free gaps each row's shape
+    over its own part's modes (the call's mode_lo .. mode_hi of the row): F·m on one part, not
+    (F·m)·P² on P parts stepped together in an overlap."""
 
     shapes: np.ndarray  # (F, m) mode shapes at the rows
     h: np.ndarray  # (F, F) their sensitivities GᵀS⁻¹G, modes and residual flexibility, m/N
@@ -334,8 +336,12 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
         for f in range(n_fix):  # the structure's rows: known shapes and sensitivities
             r = n_mov + f
             total = 0.0
-            for j in range(m):
-                total += structure_shapes[f, j] * free[j]
+            # over the row's part's modes (its shape is zero on the others), as views indexed
+            # from 0: an index from an array's value could be negative, and its wraparound check
+            # per element stops the loop's vectorisation (four times slower)
+            row, own = structure_shapes[f, mode_lo[r]:mode_hi[r]], free[mode_lo[r]:mode_hi[r]]
+            for j in range(row.shape[0]):
+                total += row[j] * own[j]
             d0[r] = -total - surface[i, r]
             for p in range(n_mov):
                 link = 0.0
@@ -356,9 +362,13 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 total = fnew[j]
                 for r in range(n_mov):
                     total += shapes[r, j] * force[r]
-                for f in range(n_fix):
-                    total += structure_shapes[f, j] * force[n_mov + f]
                 fprev[j] = total
+            for f in range(n_fix):  # each taut row on its part's modes, added in the same order as row by row
+                if force[n_mov + f] != 0.0:
+                    r = n_mov + f
+                    row, own, c = structure_shapes[f, mode_lo[r]:mode_hi[r]], fprev[mode_lo[r]:mode_hi[r]], force[r]
+                    for j in range(row.shape[0]):
+                        own[j] += row[j] * c
             for k in range(d):
                 qload_prev[k] = panto_load[i, k]
             for r in range(n_r):
@@ -374,9 +384,11 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                     free[j] -= inv_s[j] * shapes[r, j] * c
         for f in range(n_fix):
             if mult[n_mov + f] != 0.0:
-                c = mult[n_mov + f]
-                for j in range(m):
-                    free[j] -= inv_s[j] * structure_shapes[f, j] * c
+                r = n_mov + f
+                c, lo, hi = mult[r], mode_lo[r], mode_hi[r]
+                row, own, scale = structure_shapes[f, lo:hi], free[lo:hi], inv_s[lo:hi]
+                for j in range(row.shape[0]):
+                    own[j] -= scale[j] * row[j] * c
         c0 = mult[0] if n_mov > 0 else 0.0
         c1 = mult[1] if n_mov > 1 else 0.0
         _update_and_predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free,
