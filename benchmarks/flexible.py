@@ -8,7 +8,8 @@ the time loop (modal), wall time end to end, and simulated seconds per wall seco
 
 ``--meshes 0.5 0.25`` runs each element length in turn. ``--cold`` first times, for each mesh,
 a cold first run of the one-pantograph case in a fresh process with an empty disk cache (the
-eigensolution, the kernels' compilation and the run), with that process's peak memory.
+eigensolution, the kernels' compilation and the run), with that process's peak memory; and
+after the warm runs, a cold first run with the kernels already compiled (modes only).
 
 ``--sections 1 3 10`` runs lines of that many tension sections of the reference's wires, each
 10 spans overlapping the next by 2 (the modal solver, one pantograph): the set-up of a warm run
@@ -55,10 +56,14 @@ print(time.perf_counter() - started)
 """
 
 
-def cold_run(element_length: float) -> tuple[float, float]:
-    """Wall seconds and peak MB of a first run in a fresh process with an empty disk cache."""
+def cold_run(element_length: float, compiled: bool = False) -> tuple[float, float]:
+    """Wall seconds and peak MB of a first run in a fresh process with an empty disk cache: of
+    the modes, and of the compiled kernels too unless ``compiled`` (then numba's own cache,
+    which the warm runs before have filled: a new line on a machine that has run one before)."""
     with tempfile.TemporaryDirectory(prefix="pantosim-cold-") as cache:
-        env = {**os.environ, "PANTOSIM_CACHE": cache, "NUMBA_CACHE_DIR": cache}
+        env = {**os.environ, "PANTOSIM_CACHE": cache}
+        if not compiled:
+            env["NUMBA_CACHE_DIR"] = cache
         child = subprocess.Popen([sys.executable, "-c", COLD, repr(element_length)], env=env, stdout=subprocess.PIPE,
                                  text=True)
         _, status, usage = os.wait4(child.pid, 0)
@@ -168,6 +173,10 @@ def main() -> None:
             print(f"mesh {mesh:g} m: cold first run (one pantograph, modal, empty cache) {wall:.1f} s, "
                   f"peak memory {peak:.0f} MB", flush=True)
         run_mesh(mesh, args)
+        if args.cold:
+            wall, peak = cold_run(mesh, compiled=True)
+            print(f"mesh {mesh:g} m: cold first run with the kernels compiled (empty cache of modes) {wall:.1f} s, "
+                  f"peak memory {peak:.0f} MB", flush=True)
     run_sections(args.sections, args.repeats)
     if args.against:
         against(args.against, args.rounds, args.repeats)
