@@ -188,7 +188,10 @@ def _sliced_to(k, m, top: float):
     m_phi = m @ shapes
     gram = shapes.T @ m_phi
     if np.abs(gram - np.eye(total)).max() > SLICE_TOLERANCE:
-        shapes = shapes @ scipy.linalg.solve_triangular(scipy.linalg.cholesky(gram), np.eye(total))
+        try:
+            shapes = shapes @ scipy.linalg.solve_triangular(scipy.linalg.cholesky(gram), np.eye(total))
+        except np.linalg.LinAlgError:  # two slices found one shape twice
+            return None
         values, rotation = scipy.linalg.eigh(shapes.T @ (k @ shapes))
         shapes = shapes @ rotation
         m_phi = m @ shapes

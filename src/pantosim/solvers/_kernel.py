@@ -102,8 +102,8 @@ class Structure(NamedTuple):
     not move, so their mode shapes, their sensitivities among themselves and their flexibility
     to every DOF are known before the run (for the call's coefficients): a step reads each
     moving row's coupling to them at its four DOFs, and for their free gaps each row's shape
-    over its own part's modes (the call's mode_lo .. mode_hi of the row): F·m on one part, not
-    (F·m)·P² on P parts stepped together in an overlap."""
+    over its own part's modes (the call's mode_lo .. mode_hi of the row): F·m·P on P parts
+    stepped together in an overlap (F droppers and m modes each), not F·m·P²."""
 
     shapes: np.ndarray  # (F, m) mode shapes at the rows
     h: np.ndarray  # (F, F) their sensitivities GᵀS⁻¹G, modes and residual flexibility, m/N
