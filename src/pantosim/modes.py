@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 from scipy.sparse.linalg import LinearOperator, eigsh, splu
+from scipy.sparse.linalg import norm as sp_norm
 
 from .cache import cached, fingerprint
 from .linalg import BandedCholesky, BandedLU, bandwidth
@@ -16,7 +17,8 @@ FIRST_BATCH = 32
 SLICE_MODES = 100  # modes sought per slice of the spectrum (measured flat from 60 to 150 on EN 50318's model)
 SLICE_MAX = 1.5  # a slice with more than this times SLICE_MODES is split
 SLICE_SPARE = 0.3  # Ritz pairs sought beyond a slice's count, as a share of it (and 10 more)
-SLICE_TOLERANCE = 1e-8  # relative residual and M-orthogonality a sliced solution must reach
+SLICE_TOLERANCE = 1e-8  # M-orthogonality a sliced solution must reach
+SLICE_BACKWARD_ERROR = 1e-10  # and each pair's backward error (a dense solve reaches 1e-14)
 SLICE_BASIS = 400  # Lanczos vectors held for a slice, about (twice its sought pairs and more)
 BANDED_LU_WIDTH = 64  # half-bandwidths up to this take LAPACK's banded LU (3× quicker solves than SuperLU)
 
@@ -198,19 +200,23 @@ def _sliced_to(k, m, top: float):
     norms = np.sqrt(np.einsum("ij,ij->j", shapes, m_phi))
     shapes /= norms
     m_phi /= norms
-    if not _residuals_hold(k, shapes, m_phi, values):
+    if not _residuals_hold(k, m, shapes, m_phi, values):
         return None
     return np.sqrt(np.maximum(values, 0.0)) / (2 * np.pi), shapes
 
 
-def _residuals_hold(k, shapes, m_phi, values, block: int = 256) -> bool:
-    """Whether ‖Kφ − λMφ‖ ≤ SLICE_TOLERANCE (‖Kφ‖ + |λ| ‖Mφ‖) for every pair, a block of
-    columns at a time (to hold one block of Kφ, not all)."""
+def _residuals_hold(k, m, shapes, m_phi, values, block: int = 256) -> bool:
+    """Whether every pair's backward error ‖Kφ − λMφ‖ / ((‖K‖₁ + |λ| ‖M‖₁) ‖φ‖) is within
+    SLICE_BACKWARD_ERROR, a block of columns at a time (to hold one block of Kφ, not all). The
+    norms are the matrices': scaled by ‖Kφ‖ instead, a stiff structure's lowest modes show
+    residuals of 1e-7 even from a dense solve."""
+    k_norm, m_norm = sp_norm(k, 1), sp_norm(m, 1)
     for start in range(0, len(values), block):
         part = slice(start, start + block)
-        k_phi, m_part, lam = k @ shapes[:, part], m_phi[:, part], values[part]
-        scale = np.linalg.norm(k_phi, axis=0) + np.abs(lam) * np.linalg.norm(m_part, axis=0)
-        if not np.all(np.linalg.norm(k_phi - m_part * lam, axis=0) <= SLICE_TOLERANCE * scale):
+        lam, m_part = values[part], m_phi[:, part]
+        residual = np.linalg.norm(k @ shapes[:, part] - m_part * lam, axis=0)
+        if not np.all(residual <= SLICE_BACKWARD_ERROR * (k_norm + np.abs(lam) * m_norm)
+                      * np.linalg.norm(shapes[:, part], axis=0)):
             return False
     return True
 

@@ -157,3 +157,20 @@ def test_close_eigenvalues_split_by_a_slice_edge_come_out_orthogonal(monkeypatch
 
 
 EIGH = scipy.linalg.eigh
+
+
+def test_spectrum_slices_answer_for_a_stiff_structure():
+    """A rigid bar on its suspensions (k_s ≫ EI/h³): its lowest modes' residuals, relative to
+    ‖Kφ‖, are 5e-8 from the slices and 3e-7 from a dense solve, so the slices are judged by the
+    backward error, relative to the matrices' norms, and must answer (not fall back)."""
+    from pantosim.modes import _sliced_to
+
+    params = RigidCatenary(type="rigid", span=8.0, n_spans=12, **BAR, suspension={"mass": 25.68, "stiffness": 3.78e7})
+    model = build_catenary(params)
+    top = (2 * np.pi * 400.0) ** 2
+    freqs, shapes = _sliced_to(model.stiffness.tocsr(), model.mass.tocsr(), top)
+    values = scipy.linalg.eigh(model.stiffness.toarray(), model.mass.toarray(), eigvals_only=True,
+                               subset_by_value=(-np.inf, top))
+    assert len(freqs) == len(values) > 100
+    assert freqs == pytest.approx(np.sqrt(values) / (2 * np.pi), rel=1e-6)  # the dense solve loses ~1e-8 here
+    assert np.abs(shapes.T @ (model.mass @ shapes) - np.eye(len(freqs))).max() < 1e-9
