@@ -477,25 +477,23 @@ class Stepper:
         moving, own = s.rows.moving, self._group_fixed(group)
         candidates = np.concatenate([np.arange(moving), moving + own])
         resting = np.setdiff1d(np.arange(moving, n_r), candidates)  # the structure's rows elsewhere
-        lo, hi = np.zeros((chunk.size, n_r), dtype=np.int64), np.zeros((chunk.size, n_r), dtype=np.int64)
-        # the moving rows' modes step by step; the structure's, which never move, from one step
-        lo[:, :moving], hi[:, :moving] = self._point_modes(group, chunk.row_dofs[:, :moving],
-                                                           chunk.row_weights[:, :moving])
-        if len(own):
-            fixed = s.catenary.fixed_rows
-            lo[:, moving + own], hi[:, moving + own] = self._point_modes(group, fixed.dofs[own], fixed.weights[own])
+        # the candidates' modes: the moving rows' step by step; the structure's, which never move, once
+        moving_lo, moving_hi = self._point_modes(group, chunk.row_dofs[:, :moving], chunk.row_weights[:, :moving])
+        fixed = s.catenary.fixed_rows
+        own_lo, own_hi = self._point_modes(group, fixed.dofs[own], fixed.weights[own])
         _, force_hi = self._point_modes(group, chunk.force_dofs, chunk.force_weights)
         response = chunk.pantograph_load @ (coef.weight * chain.inv_sp.T)
         state = self._kernel_state(group)
         # one kernel call per stretch over which every row keeps its modes (a row moves onto
         # another part, or off every bar, a few times per section), with the rows off every bar left out
-        for a, b in _runs(np.concatenate([lo, hi], axis=1)):
-            stepped, absent, head_row = _stepped_rows(chunk.row_surface[a:b, candidates], lo[a, candidates],
-                                                      hi[a, candidates], s.rows.collector[candidates])
-            stepped, absent = candidates[stepped], candidates[absent]
+        for a, b in _runs(np.concatenate([moving_lo, moving_hi], axis=1)):
+            lo, hi = np.concatenate([moving_lo[a], own_lo]), np.concatenate([moving_hi[a], own_hi])
+            local, absent, head_row = _stepped_rows(chunk.row_surface[a:b], candidates, lo, hi,
+                                                    s.rows.collector[candidates])
+            stepped, absent = candidates[local], candidates[absent]
             # the shapes rows: the stepped rows' modes, then the forces' (all), the rest none
             shape_lo, shape_hi = np.zeros(n_r + n_f, dtype=np.int64), np.zeros(n_r + n_f, dtype=np.int64)
-            shape_lo[:len(stepped)], shape_hi[:len(stepped)] = lo[a, stepped], hi[a, stepped]
+            shape_lo[:len(stepped)], shape_hi[:len(stepped)] = lo[local], hi[local]
             shape_hi[len(stepped):len(stepped) + n_f] = len(group.omega2)
             work = group.work
             _kernel.clear_moved_rows(work.shapes, work.shape_lo, work.shape_hi, shape_lo, shape_hi)
@@ -510,7 +508,7 @@ class Stepper:
                                                               chunk.force_values[a:b], len(structure.shapes))
             rows = _kernel.Rows(collector=s.rows.collector[stepped], stiffness=s.rows.stiffness[stepped],
                                 dofs=row_dofs, weights=row_weights, surface=row_surface, self_residual=self_residual,
-                                mode_lo=lo[a, stepped], mode_hi=hi[a, stepped])
+                                mode_lo=lo[local], mode_hi=hi[local])
             loads = _kernel.Loads(dofs=force_dofs, weights=force_weights, values=chunk.force_values[a:b],
                                   surface=chunk.force_surface[a:b], pantograph=chunk.pantograph_load[a:b],
                                   pantograph_response=response[a:b], mode_hi=force_hi[a:b])
@@ -533,7 +531,7 @@ class Stepper:
                 # a dropper of a part not stepped: at rest, its gap −offset (the part is at rest
                 # before it joins; after it leaves, nothing of it reaches the train)
                 out.collector[a:b, resting] = 0.0
-                out.gap[a:b, resting] = -chunk.row_surface[a:b, resting]
+                out.gap[a:b, resting] = -fixed.offset[resting - moving]  # their surface, as every step's
             if failed >= 0:
                 self._keep_state(group, state)
                 raise SimulationDiverged(float(chunk.time[a + failed]), float(chunk.train_x[a + failed]),
@@ -631,15 +629,16 @@ class Stepper:
             a[...] = b
 
 
-def _stepped_rows(surface: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector: np.ndarray):
-    """Which rows a kernel call steps, over steps whose surfaces are ``surface`` (n, R) and whose
-    rows keep modes lo .. hi − 1 (R,): all but those off every bar throughout (no weight, the
-    absent surface far above the head: they carry nothing) that share their head with a stepped
-    row. Returns the stepped rows, the others, and for each other the position among the stepped
-    of a row on its head."""
+def _stepped_rows(surface: np.ndarray, columns: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector: np.ndarray):
+    """Which of rows ``columns`` (C,) a kernel call steps, over steps whose surfaces are
+    ``surface`` (n, R, all rows) and whose rows keep modes lo .. hi − 1 (C,): all but those off
+    every bar throughout (no weight, the absent surface far above the head: they carry nothing)
+    that share their head with a stepped row. Returns the stepped rows and the others (positions
+    among ``columns``), and for each other the position among the stepped of a row on its head."""
     off = lo == hi
     if off.any():  # (rarely: a line's slot with no bar, or a point at a held node)
-        off &= (surface >= ABSENT_HEIGHT).all(axis=0) & (collector >= 0)
+        off[off] &= (surface[:, columns[off]] >= ABSENT_HEIGHT).all(axis=0)
+        off &= collector >= 0
         off &= np.isin(collector, collector[~off])
     stepped, absent = np.flatnonzero(~off), np.flatnonzero(off)
     head_row = np.array([np.flatnonzero(collector[stepped] == collector[r])[0] for r in absent], dtype=np.int64)
