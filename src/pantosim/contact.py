@@ -108,5 +108,6 @@ def contact_force(gap: np.ndarray, stiffness) -> np.ndarray:
 def element_force(gap: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
     """The force each row's element carries, N: a contact's k·max(0, δ); for a row of negative
     stiffness −k, a tension-only spring whose linear part is in the structure (a dropper), its
-    tension k·max(0, −δ), zero when slack (the row's own force only cancels the compression)."""
-    return np.where(stiffness < 0, stiffness * np.minimum(gap, 0.0), stiffness * np.maximum(gap, 0.0))
+    tension k·max(0, −δ), zero when slack (the row's own force only cancels the compression).
+    Both are max(0, k·δ) with the row's signed stiffness: one product, no temporaries."""
+    return np.maximum(stiffness * gap, 0.0)
