@@ -363,8 +363,13 @@ class Stepper:
         d = self.system.chain_dofs
         parts = [_PartState(*(np.zeros(len(model.freqs)) for _ in range(4)),
                             np.full(len(model.free_supports), -np.inf)) for model in self._models]
-        return ModalState(parts, np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d),
-                          np.ones(self.system.rows.count, dtype=np.bool_), np.zeros(1, dtype=np.int64))
+        # the active-set guess: the pantographs' rows touching, the structure's as at rest (gap
+        # −offset: a taut dropper), so that a section joining the run does not flip each in turn
+        rows = self.system.rows
+        active = np.ones(rows.count, dtype=np.bool_)
+        active[rows.moving:] = -self.system.catenary.fixed_rows.offset > 0.0
+        return ModalState(parts, np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d), active,
+                          np.zeros(1, dtype=np.int64))
 
     def _kernel_state(self, group: _Group) -> _kernel.State:
         """The kernel's state of a group: the parts' arrays joined (one part's are its own)."""
