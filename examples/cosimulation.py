@@ -73,7 +73,10 @@ class ThreeMass:
 
 def open_slave(path: Path):
     description = read_model_description(str(path))
-    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path)),
+    # unzipped beside the FMU (in the caller's temporary folder), not in a folder of the system's
+    # temp that fmpy's extract() would leave behind
+    unzipped = tempfile.mkdtemp(prefix="unzipped-", dir=path.parent)
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path), unzipdir=unzipped),
                       modelIdentifier=description.coSimulation.modelIdentifier, instanceName="catenary")
     slave.instantiate()
     return slave, {v.name: v.valueReference for v in description.modelVariables}

@@ -52,6 +52,12 @@ probes = [16.0]
 BAR = {"bending_stiffness": 1.7e5, "mass_per_length": 8.1}  # ocr-hu2025-1 bar
 
 
+def beside(path) -> Path:
+    """A new folder next to a file (an FMU in a test's own temporary folder) to unzip it into:
+    fmpy's extract() without one makes a folder in the system's temp and leaves it there."""
+    return Path(tempfile.mkdtemp(prefix="unzipped-", dir=Path(path).parent))
+
+
 def single_span(**catenary):
     """One simply supported (pinned–pinned) span of the ocr-hu2025-1 bar, no gravity or damping."""
     base = {"type": "rigid", "span": 8.0, "n_spans": 1, **BAR, "element_length": 0.1, "ends": "pinned",

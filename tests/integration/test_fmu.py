@@ -9,7 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES, VALID
+from conftest import EXAMPLES, VALID, beside
 
 from pantosim import Simulator, load_case
 from pantosim.en50318 import reference_case
@@ -39,7 +39,7 @@ def rigid(tmp_path_factory):
 
 def open_fmu(path, messages=None, folder=None):
     description = read_model_description(str(path))
-    folder = extract(str(path), unzipdir=None if folder is None else str(folder))
+    folder = extract(str(path), unzipdir=str(beside(path) if folder is None else folder))
     slave = FMU2Slave(guid=description.guid, unzipDirectory=folder,
                       modelIdentifier=description.coSimulation.modelIdentifier, instanceName="line")
     if messages is None:
@@ -107,7 +107,8 @@ def test_the_fmu_validates_and_ships_its_sources_binary_and_model(rigid):
     units = {v.name: v.unit for v in description.modelVariables}
     assert units["leading.contact_force"] == "N" and units["trailing.car_body_height"] == "m"
     assert description.coSimulation.canGetAndSetFMUstate and description.coSimulation.canSerializeFMUstate
-    libraries = subprocess.run(["ldd", str(extract(str(path))) + "/binaries/linux64/pantosim_catenary.so"],
+    unzipped = extract(str(path), unzipdir=str(beside(path)))
+    libraries = subprocess.run(["ldd", f"{unzipped}/binaries/linux64/pantosim_catenary.so"],
                                capture_output=True, text=True).stdout
     needed = {line.split()[0] for line in libraries.splitlines() if "=>" in line}
     assert needed <= {"libm.so.6", "libc.so.6"}, needed  # no Python, nothing else

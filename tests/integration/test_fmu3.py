@@ -9,7 +9,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import EXAMPLES
+from conftest import EXAMPLES, beside
 
 from pantosim import load_case
 
@@ -40,7 +40,7 @@ def both(request, tmp_path_factory):
 
 def open_3(path, messages=None):
     description = read_model_description(str(path))
-    slave = FMU3Slave(guid=description.guid, unzipDirectory=extract(str(path)),
+    slave = FMU3Slave(guid=description.guid, unzipDirectory=extract(str(path), unzipdir=str(beside(path))),
                       modelIdentifier=description.coSimulation.modelIdentifier, instanceName="line")
     if messages is None:
         slave.instantiate()
@@ -87,7 +87,8 @@ def test_an_fmi3_fmu_validates_and_ships_its_sources_and_binary(both):
     assert variables["leading.contact_force"].unit == "N" and variables["leading.contact_force"].type == "Float64"
     assert variables["time"].causality == "independent"
     assert variables[f"trailing.{CUTS[cut][0]}"].causality == "input"
-    libraries = subprocess.run(["ldd", f"{extract(str(path))}/binaries/x86_64-linux/pantosim_catenary.so"],
+    unzipped = extract(str(path), unzipdir=str(beside(path)))
+    libraries = subprocess.run(["ldd", f"{unzipped}/binaries/x86_64-linux/pantosim_catenary.so"],
                                capture_output=True, text=True).stdout
     assert {line.split()[0] for line in libraries.splitlines() if "=>" in line} <= {"libm.so.6", "libc.so.6"}
 
@@ -97,7 +98,7 @@ def test_an_fmi3_fmu_gives_the_fmi2_fmus_outputs_to_the_bit(both):
     names = [p.name for p in case.pantographs]
     dt, points = built["dt"], (built["steps"] - 1) // EVERY
     description = read_model_description(str(path2))
-    two = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path2)),
+    two = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path2), unzipdir=str(beside(path2))),
                     modelIdentifier=description.coSimulation.modelIdentifier, instanceName="two")
     two.instantiate()
     two.setupExperiment(startTime=0.0)
