@@ -17,19 +17,19 @@ import scipy.sparse as sp
 from numba import njit
 
 
-def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
-    """Upper banded storage of a symmetric sparse matrix, as scipy.linalg.cholesky_banded wants."""
-    coo = sp.triu(matrix).tocoo()
-    bandwidth = int((coo.col - coo.row).max(initial=0))
-    bands = np.zeros((bandwidth + 1, matrix.shape[0]))
-    np.add.at(bands, (bandwidth + coo.row - coo.col, coo.col), coo.data)
-    return bands
-
-
 def bandwidth(matrix: sp.spmatrix) -> int:
     """The largest |i − j| of a stored entry."""
     coo = matrix.tocoo()
     return int(np.abs(coo.row - coo.col).max(initial=0))
+
+
+def banded_upper(matrix: sp.spmatrix) -> np.ndarray:
+    """Upper banded storage of a symmetric sparse matrix, as scipy.linalg.cholesky_banded wants."""
+    coo = sp.triu(matrix).tocoo()
+    width = bandwidth(coo)
+    bands = np.zeros((width + 1, matrix.shape[0]))
+    np.add.at(bands, (width + coo.row - coo.col, coo.col), coo.data)
+    return bands
 
 
 class BandedLU:

@@ -231,9 +231,10 @@ class Simulator:
         elif until is not None:
             target = min(target, int(np.floor(until / self.system.dt * (1 + 1e-12))))
         started, begin = time.perf_counter(), self._step
+        per_chunk = chunk_steps(self.system.rows.count + len(self.system.moving_forces))
         while self._step < target:
             first = self._step + 1
-            last = min(target + 1, first + chunk_steps(self.system.rows.count + len(self.system.moving_forces)))
+            last = min(target + 1, first + per_chunk)
             chunk = self._chunk(first, last)
             self._record(chunk, self._stepper.advance(chunk))
             self._step = last - 1
