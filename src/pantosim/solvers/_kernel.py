@@ -24,6 +24,7 @@ from ..contact import resolve_active_set
 # all fast-math flags except nnan/ninf, so that divergence (NaN, inf) is still detected
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 SUPPORT_BATCH = 128  # support samples per matrix product
+WINDOW_STEPS = 64  # steps per window of the structure's rows (divides SUPPORT_BATCH: probes flush at a window's end)
 
 
 class Coefficients(NamedTuple):
@@ -108,10 +109,12 @@ class Structure(NamedTuple):
     shapes: np.ndarray  # (F, m) mode shapes at the rows
     h: np.ndarray  # (F, F) their sensitivities GᵀS⁻¹G, modes and residual flexibility, m/N
     cross: np.ndarray  # (F, n_dofs): S⁻¹ at every DOF under each row's unit load, modes and residual, m/N
+    shapes_t: np.ndarray  # (m, F) the shapes transposed, in the precision of the windows' check (float32 or float64)
+    norms: np.ndarray  # (F,) each row's ‖shape‖₂ (float64): the windows' rounding bound
 
 
 def no_structure(m: int, n_dofs: int) -> Structure:
-    return Structure(np.zeros((0, m)), np.zeros((0, 0)), np.zeros((0, n_dofs)))
+    return Structure(np.zeros((0, m)), np.zeros((0, 0)), np.zeros((0, n_dofs)), np.zeros((m, 0)), np.zeros(0))
 
 
 class State(NamedTuple):
@@ -153,24 +156,44 @@ class Work(NamedTuple):
     batch: np.ndarray  # (K, m) modal coordinates at support samples
     batch_residual: np.ndarray  # (K, S)
     probe_batch: np.ndarray  # (K, m) modal coordinates of the last steps, for the probes
+    # the structure's rows checked in windows (``run_steps``): which are watched, and the window's record
+    watched: np.ndarray  # (F,) bool: checked at every step; the others' gaps are checked at the window's end
+    window: np.ndarray  # (K, m) the window's free responses (float32 or float64); (0, m): every row watched
+    window_norm: np.ndarray  # (K,) their ‖·‖₂
+    saved: np.ndarray  # (7, m) the modes' state at the window's start: η, η̇, η̈, the HHT load, the prediction
+    saved_chain: np.ndarray  # (4, d) the pantographs' q, q̇, q̈ and HHT load there
+    saved_active: np.ndarray  # (R,) bool
+    saved_support: np.ndarray  # (S,) support maxima
+    nonzero: np.ndarray  # (R,) int: the rows with a multiplier at a step
+    tally: np.ndarray  # (3,) int64: windows checked, windows stepped again; the solves at the window's start
+    watch_margin: float  # a row is watched while its margin is below this share of its margin at rest
 
 
-def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int) -> Work:
-    """Scratch for calls of up to ``n_rows`` contact rows (``with_rows`` narrows it to fewer)."""
+def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int, n_fixed: int = 0,
+                  window_dtype=None, watch_margin: float = 0.25) -> Work:
+    """Scratch for calls of up to ``n_rows`` contact rows (``with_rows`` narrows it to fewer), of
+    which the last ``n_fixed`` are the structure's, checked in windows in ``window_dtype``
+    (None: every structure row at every step), those with less than ``watch_margin`` of their
+    margin at rest at every step."""
     r = n_rows
+    window = np.zeros((0 if window_dtype is None else WINDOW_STEPS, m), dtype=window_dtype or np.float64)
     return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
                 np.zeros(r + n_forces, dtype=np.int64), np.zeros(r + n_forces, dtype=np.int64),
                 np.zeros(d), np.zeros(d), np.zeros(d), np.zeros((r, r)), np.zeros(r), np.zeros(r), np.zeros(r),
                 np.zeros(r), np.zeros(r), np.zeros((r, r + 1)), np.zeros((SUPPORT_BATCH, m)),
-                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, m)))
+                np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, m)),
+                np.zeros(n_fixed, dtype=np.bool_), window, np.zeros(WINDOW_STEPS), np.zeros((7, m)),
+                np.zeros((4, d)), np.zeros(r, dtype=np.bool_), np.zeros(n_supports), np.zeros(r, dtype=np.int64),
+                np.zeros(3, dtype=np.int64), float(watch_margin))
 
 
 def with_rows(work: Work, n_rows: int) -> Work:
     """``work`` for a call of ``n_rows`` contact rows: the per-row scratch of that size, the
-    shapes and the support and probe batches shared."""
+    shapes, the support and probe batches and the windows' record shared."""
     r = n_rows
     return work._replace(h=np.zeros((r, r)), d0=np.zeros(r), mult=np.zeros(r), gap=np.zeros(r), kappa=np.zeros(r),
-                         force=np.zeros(r), lcp=np.zeros((r, r + 1)))
+                         force=np.zeros(r), lcp=np.zeros((r, r + 1)), saved_active=np.zeros(r, dtype=np.bool_),
+                         nonzero=np.zeros(r, dtype=np.int64))
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -247,17 +270,27 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     """Advance the steps of a chunk; the chunk's step i is the run's step first + i (its
     geometry and loads are row i of the chunk arrays; ``out`` is a ``history.ChunkOutputs``).
     Returns −1, or the index i at which the run diverged (non-finite or runaway values, or an
-    active set that did not settle)."""
+    active set that did not settle).
+
+    The structure's rows (droppers) are checked in windows of ``SUPPORT_BATCH`` steps when the
+    work has a window buffer: a watched row's free gap is found at every step, as every row's
+    is without windows; an unwatched row is taken as taut, and at the window's end one matrix
+    product gives its gaps at all the window's steps with a rounding bound (``_check_window``).
+    If any of them is not taut beyond its bound, those rows become watched and the window is
+    stepped again from its start. An unwatched taut row adds nothing to any step (its
+    multiplier is 0, and its gap enters no other row's), so the active sets, the multipliers
+    and every other row's numbers are those of checking every row at every step, to the bit."""
     phi, inv_s, omega2, cmod, band = modes
     inv_sp, tq, tv, ta = chain
     collector, stiffness, rdofs, rweights, surface, rself, mode_lo, mode_hi = rows
     fdofs, fweights, fvalues, fsurface, panto_load, panto_response, force_hi = loads
     probe_rows_t, probe_lo, probe_hi, probe_res, support_rows_t, support_lo, support_hi, support_res = fixed
-    structure_shapes, structure_h, structure_cross = structure
+    structure_shapes, structure_h, structure_cross, structure_t, structure_norm = structure
     eta, deta, ddeta, q, dq, ddq, fprev, qload_prev, active, support_max, solves = state
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
-     batch, batch_residual, probe_batch) = work
+     batch, batch_residual, probe_batch, watched, window, window_norm, saved, saved_chain, saved_active,
+     saved_support, nonzero, tally, watch_margin) = work
     dt, alpha, beta, gamma, a0, _, weight, every = coef
 
     n = o_gap.shape[0]
@@ -269,6 +302,8 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     n_f = fdofs.shape[1]
     n_s = support_res.shape[1]
     n_q = probe_res.shape[1]
+    windowed = window.shape[0] > 0 and n_fix > 0
+    span = window.shape[0] if windowed else probe_batch.shape[0]  # steps per window
     batched = 0
     probed = 0
     sample = (first + every - 1) // every * every  # next sampled step (no division per step)
@@ -280,7 +315,12 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
             h[n_mov + f, n_mov + g] = structure_h[f, g]
 
     _predict(eta, deta, ddeta, fprev, inv_s, omega2, cmod, coef, upred, vpred, free)
-    for i in range(n):
+    start = 0  # the window's first step
+    lazy = _open_window(windowed, watched, active, n_mov, state, upred, vpred, free, saved, saved_chain,
+                        saved_active, saved_support, tally)
+    saved_sample, saved_probed, saved_batched = sample, probed, batched
+    i = 0
+    while i < n:
         step = first + i
         # moving constant forces: their modal load at this step joins the free response
         if n_f > 0:
@@ -333,26 +373,40 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 c, p = collector[r], collector[s]
                 link = inv_sp[c, p] if c >= 0 and p >= 0 else 0.0
                 h[r, s] = h[s, r] = total + link + residual / weight
+        if lazy:  # the free response, kept for the unwatched rows' check at the window's end
+            total = 0.0
+            for j in range(m):
+                window[i - start, j] = free[j]
+                total += free[j] * free[j]
+            window_norm[i - start] = np.sqrt(total)
         for f in range(n_fix):  # the structure's rows: known shapes and sensitivities
             r = n_mov + f
-            total = 0.0
-            # over the row's part's modes (its shape is zero on the others), as views indexed
-            # from 0: an index from an array's value could be negative, and its wraparound check
-            # per element stops the loop's vectorisation (four times slower)
-            row, own = structure_shapes[f, mode_lo[r]:mode_hi[r]], free[mode_lo[r]:mode_hi[r]]
-            for j in range(row.shape[0]):
-                total += row[j] * own[j]
-            d0[r] = -total - surface[i, r]
+            if lazy and not watched[f]:
+                d0[r] = -np.inf  # taut, to be checked at the window's end: it cannot enter the active set
+            else:
+                total = 0.0
+                # over the row's part's modes (its shape is zero on the others), as views indexed
+                # from 0: an index from an array's value could be negative, and its wraparound check
+                # per element stops the loop's vectorisation (four times slower)
+                row, own = structure_shapes[f, mode_lo[r]:mode_hi[r]], free[mode_lo[r]:mode_hi[r]]
+                for j in range(row.shape[0]):
+                    total += row[j] * own[j]
+                d0[r] = -total - surface[i, r]
             for p in range(n_mov):
                 link = 0.0
                 for k in range(4):
                     link += rweights[i, p, k] * structure_cross[f, rdofs[i, p, k]]
                 h[p, r] = h[r, p] = link
-        if n_r > 0:
-            solved = resolve_active_set(h, d0, kappa, active, mult, gap, lcp)
-            if solved < 0:
-                return i
-            solves[0] += solved
+        solved = resolve_active_set(h, d0, kappa, active, mult, gap, lcp) if n_r > 0 else 0
+        if solved < 0:
+            if lazy:  # perhaps from a row taken as taut: the window again, every row watched
+                watched[:] = True
+                i, lazy = _restart(start, watched, tally, state, upred, vpred, free, saved, saved_chain, saved_active,
+                                   saved_support)
+                sample, probed, batched = saved_sample, saved_probed, saved_batched
+                continue
+            return i
+        solves[0] += solved
         for r in range(n_r):
             force[r] = stiffness[r] * max(gap[r], 0.0)
 
@@ -395,7 +449,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                             shapes, c0, min(1, max(n_mov, 1) - 1), c1, alpha != 0.0 or i == n - 1)
         for k in range(d):
             total = qfree[k]
-            for r in range(n_r):
+            for r in range(n_mov):  # the structure's rows hold no pantograph DOF
                 if collector[r] >= 0:
                     total += inv_sp[k, collector[r]] * mult[r]
             acc = a0 * (total - qpred[k])
@@ -404,11 +458,30 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
             q[k] = total
 
         # outputs
-        for r in range(n_r):
+        diverged = False
+        for r in range(n_mov):
             if not abs(gap[r]) <= 1e30:  # false for NaN and inf too
-                return i  # (probes of the unflushed steps stay incomplete: the run is refused)
+                diverged = True
             o_gap[i, r] = gap[r]
             o_collector[i, r] = q[collector[r]] if collector[r] >= 0 else 0.0
+        n_nonzero = 0
+        if lazy:
+            for r in range(n_r):
+                if mult[r] != 0.0:
+                    nonzero[n_nonzero] = r
+                    n_nonzero += 1
+        for f in range(n_fix):
+            r = n_mov + f
+            o_collector[i, r] = 0.0
+            if lazy and not watched[f]:  # its gap less the modes' free part, which the window's check subtracts
+                total = -surface[i, r]
+                for k in range(n_nonzero):
+                    total += h[r, nonzero[k]] * mult[nonzero[k]]
+                o_gap[i, r] = total
+            else:
+                if not abs(gap[r]) <= 1e30:
+                    diverged = True
+                o_gap[i, r] = gap[r]
         for f in range(n_f):
             total = 0.0
             for j in range(m):
@@ -416,16 +489,21 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
             wire = total + fsurface[i, f] + _residual_point(band, fdofs, fweights, i, f, rdofs, rweights, force,
                                                             fvalues)
             if not abs(wire) <= 1e30:
-                return i
+                diverged = True
             o_fwire[i, f] = wire
+        if diverged:
+            if lazy:
+                watched[:] = True
+                i, lazy = _restart(start, watched, tally, state, upred, vpred, free, saved, saved_chain, saved_active,
+                                   saved_support)
+                sample, probed, batched = saved_sample, saved_probed, saved_batched
+                continue
+            return i  # (probes of the unflushed steps stay incomplete: the run is refused)
         if n_q > 0:  # residual now; the modes' part in one matrix product per batch of steps
             _residual_deflection(probe_res, rdofs, rweights, force, fdofs, fweights, fvalues, i, o_probe, i)
             for j in range(m):
                 probe_batch[probed, j] = eta[j]
             probed += 1
-            if probed == probe_batch.shape[0]:
-                _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, i + 1)
-                probed = 0
         if step == sample and n_s > 0:
             sample += every
             _residual_deflection(support_res, rdofs, rweights, force, fdofs, fweights, fvalues, i,
@@ -433,14 +511,123 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
             for j in range(m):
                 batch[batched, j] = eta[j]
             batched += 1
-            if batched == batch.shape[0]:
+
+        # the window's end: check its unwatched rows, or step it again; then flush the batches
+        closing = i + 1 - start == span or i == n - 1
+        if closing and lazy:
+            if not _check_window(window, window_norm, structure_t, structure_norm, watched, o_gap, start,
+                                 i + 1 - start, n_mov):
+                i, lazy = _restart(start, watched, tally, state, upred, vpred, free, saved, saved_chain, saved_active,
+                                   saved_support)
+                sample, probed, batched = saved_sample, saved_probed, saved_batched
+                continue
+            tally[0] += 1
+            _watch(watched, o_gap, surface, start, i + 1, n_mov, watch_margin)
+        if probed == probe_batch.shape[0]:
+            _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, i + 1)
+            probed = 0
+        if batched > 0 and (batched == batch.shape[0] or (closing and lazy)):
+            _flush_supports(batch, batch_residual, support_rows_t, support_lo, support_hi, batched, support_max)
+            batched = 0
+        if closing and i < n - 1:
+            start = i + 1
+            lazy = _open_window(windowed, watched, active, n_mov, state, upred, vpred, free, saved, saved_chain,
+                                saved_active, saved_support, tally)
+            if lazy and batched > 0:  # a window's samples are flushed at its end, after its check
                 _flush_supports(batch, batch_residual, support_rows_t, support_lo, support_hi, batched, support_max)
                 batched = 0
+            saved_sample, saved_probed, saved_batched = sample, probed, batched
+        i += 1
     if batched > 0:
         _flush_supports(batch, batch_residual, support_rows_t, support_lo, support_hi, batched, support_max)
     if probed > 0:
         _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, n)
     return -1
+
+
+@njit(cache=True, inline="always")
+def _open_window(windowed, watched, active, n_mov, state, upred, vpred, free, saved, saved_chain, saved_active,
+                 saved_support, tally):
+    """At a window's start: watch every row that is slack (only a taut row may go unchecked), and
+    keep the state to step the window again from. Returns whether any row goes unwatched."""
+    if not windowed:
+        return False
+    lazy = False
+    for f in range(watched.shape[0]):
+        if active[n_mov + f]:
+            watched[f] = True
+        lazy = lazy or not watched[f]
+    if lazy:
+        saved[0, :], saved[1, :], saved[2, :], saved[3, :] = state.eta, state.deta, state.ddeta, state.fprev
+        saved[4, :], saved[5, :], saved[6, :] = upred, vpred, free
+        saved_chain[0, :], saved_chain[1, :], saved_chain[2, :] = state.q, state.dq, state.ddq
+        saved_chain[3, :] = state.qload_prev
+        saved_active[:] = state.active
+        saved_support[:] = state.support_max
+        tally[2] = state.solves[0]
+    return lazy
+
+
+@njit(cache=True, inline="always")
+def _restart(start, watched, tally, state, upred, vpred, free, saved, saved_chain, saved_active, saved_support):
+    """Back to the window's start, to step it again with more rows watched: the step, and
+    whether rows stay unwatched."""
+    state.eta[:], state.deta[:], state.ddeta[:], state.fprev[:] = saved[0], saved[1], saved[2], saved[3]
+    upred[:], vpred[:], free[:] = saved[4], saved[5], saved[6]
+    state.q[:], state.dq[:], state.ddq[:] = saved_chain[0], saved_chain[1], saved_chain[2]
+    state.qload_prev[:] = saved_chain[3]
+    state.active[:] = saved_active
+    state.support_max[:] = saved_support
+    state.solves[0] = tally[2]
+    tally[1] += 1
+    lazy = False
+    for f in range(watched.shape[0]):
+        lazy = lazy or not watched[f]
+    return start, lazy
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _check_window(window, window_norm, shapes_t, norms, watched, o_gap, start, count, n_mov):
+    """The unwatched rows' gaps over a window's ``count`` steps: o_gap holds each one's gap less
+    its modes' free part, which one matrix product of the kept free responses gives, in the
+    window's precision. A row is taut at a step if its gap plus the product's rounding bound is
+    below 0 (Higham's γ_m·Σ|φ||η| for a sum of m products in any order, with the rounding of
+    both factors; Σ|φ||η| ≤ ‖φ‖₂‖η‖₂). Returns whether every unwatched row was taut throughout;
+    those that were not become watched."""
+    unit = 2.0**-24 if window.itemsize == 4 else 2.0**-53
+    terms = shapes_t.shape[0] * unit
+    factor = (terms / (1.0 - terms) * (1.0 + unit) ** 2 + 2.0 * unit + unit * unit) * (1.0 + 1e-12)
+    product = np.dot(window[:count], shapes_t)
+    taut = True
+    for f in range(watched.shape[0]):
+        if watched[f]:
+            continue
+        r = n_mov + f
+        for s in range(count):
+            rest = o_gap[start + s, r]
+            modal = np.float64(product[s, f])
+            value = rest - modal
+            bound = factor * norms[f] * window_norm[s] + 2.0**-51 * (abs(rest) + abs(modal)) + 1e-30
+            if not value + bound < 0.0:  # possibly slack, or not finite
+                watched[f] = True
+                taut = False
+                break
+            o_gap[start + s, r] = value
+    return taut
+
+
+@njit(cache=True)
+def _watch(watched, o_gap, surface, start, end, n_mov, share):
+    """Which rows the next window watches: those whose slack margin (−gap, m) over the window,
+    or its linear trend to the next window's end, falls below ``share`` of their margin at rest
+    (their offset). Only the speed depends on this choice, never a result."""
+    for f in range(watched.shape[0]):
+        r = n_mov + f
+        lowest = np.inf
+        for s in range(start, end):
+            lowest = min(lowest, -o_gap[s, r])
+        trend = -2.0 * o_gap[end - 1, r] + o_gap[start, r]
+        watched[f] = min(lowest, trend) < share * surface[start, r]
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -519,6 +706,8 @@ def _residual_deflection(residual, rdofs, rweights, force, fdofs, fweights, fval
     for r in range(n_q):
         out[row, r] = 0.0
     for p in range(rdofs.shape[1]):  # inner loops run along contiguous rows of residual
+        if force[p] == 0.0:  # a taut dropper, a row out of contact: it adds nothing
+            continue
         for idx in range(4):
             w = rweights[i, p, idx] * force[p]
             dof = rdofs[i, p, idx]

@@ -20,6 +20,13 @@ is stepped, and hold their rest values before it joins and after it leaves). The
 stacked, each row's mode loop restricted to its own part's modes, so a step costs the same on a
 line of any length; a row off every bar (a strip's row on the slot with no section there)
 carries nothing and is left out of the kernel call, its outputs following from its head's.
+
+The fixed rows are checked in windows (see ``_kernel.run_steps``): only those near slackening
+at every step, the others by one matrix product per window of steps, with a rounding bound, and
+the window stepped again if one of them might not have stayed taut. Every active set and every
+number of the pantographs is the same as with each row checked at every step. The product is in
+float32 unless the run keeps the droppers' forces (``row_force``), whose taut values it then
+gives in float64.
 """
 
 from __future__ import annotations
@@ -44,6 +51,8 @@ from .history import ChunkOutputs
 NAME = "modal"
 SECTION_LINGER_S = 0.05  # s a part is stepped on after the train has left it (its free decay)
 GROUP_MEMORY = 4  # stacked groups of live parts kept ready (and parts' structure blocks)
+WINDOWED = True  # check the fixed rows in windows (False: each at every step, the reference for tests)
+WATCH_MARGIN = 0.25  # a fixed row is checked at every step while its margin is below this share of its margin at rest
 _STACKS: dict = {}  # stacked arrays of groups without probes, by the part models they stack
 _RISES: dict = {}  # static rises at sampled points, by the part models and the points and forces
 _STRUCTURES: dict = {}  # a part's block of its fixed rows' arrays, by its model, rows and coefficients
@@ -152,13 +161,15 @@ class Stepper:
         offsets = np.concatenate([rows.offset[:rows.moving], [p.offset for p in system.moving_forces]])
         self._reach = (float(offsets.min()), float(offsets.max())) if len(offsets) else (0.0, 0.0)
         self._groups: dict[tuple, _Group] = {}
+        self._window_dtype = _window_dtype(system) if WINDOWED and fixed.count else None
         self._state = self._fresh_state()
         m = sum(len(model.freqs) for model in self._models)
         self.info = {"modes": int(m), "mode_cutoff_hz": float(cutoff),
                      "highest_mode_hz": float(max(model.freqs[-1] for model in self._models)),
                      "residual_band_dofs": int(max(model.band.shape[1] for model in self._models) // 2),
                      "distinct_parts": len(models), "parts_live_max": 0,
-                     "modal_setup_s": time.perf_counter() - started, "loop_time_s": 0.0}
+                     "modal_setup_s": time.perf_counter() - started, "loop_time_s": 0.0,
+                     "row_windows": 0, "row_windows_again": 0}
 
     # ------------------------------------------------------------------ parts and groups
     def _part_of_points(self, dofs: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -323,7 +334,9 @@ class Stepper:
             shapes[mine, modes], cross[mine, dofs], residual[mine, dofs] = block[:3]
             h[np.ix_(mine, mine)] = block[3]
         group.operators["structure residual"] = residual  # the moving forces' rise at the rows reads it
-        return _kernel.Structure(shapes=shapes, h=h, cross=cross)
+        transposed = np.ascontiguousarray(shapes.T, dtype=self._window_dtype or np.float64)
+        return _kernel.Structure(shapes=shapes, h=h, cross=cross, shapes_t=transposed,
+                                 norms=np.linalg.norm(shapes, axis=1))
 
     def _part_structure(self, k: int, rows: np.ndarray, inv_s: np.ndarray, weight: float):
         """Part k's block of the structure's arrays for its fixed rows ``rows`` (their mode shapes,
@@ -476,7 +489,8 @@ class Stepper:
         n_r, n_f = s.rows.count, len(s.moving_forces)
         if group.work is None:
             group.work = _kernel.allocate_work(len(group.omega2), s.chain_dofs, n_r, n_f,
-                                               group.fixed.support_residual.shape[1], len(s.probe_x))
+                                               group.fixed.support_residual.shape[1], len(s.probe_x),
+                                               len(structure.shapes), self._window_dtype, WATCH_MARGIN)
         out = ChunkOutputs.allocate(chunk.size, n_r, n_f, len(s.probe_x))
         # the rows this group may step: the moving rows, and the structure's rows on its parts
         moving, own = s.rows.moving, self._group_fixed(group)
@@ -527,6 +541,7 @@ class Stepper:
                                        state._replace(active=active), call_out, self._work(group, len(stepped)))
             if timed:
                 self.info["loop_time_s"] += time.perf_counter() - started
+            self._tally(group)
             state.active[stepped] = active
             if not every:
                 out.gap[a:b, stepped], out.collector[a:b, stepped] = call_out.gap, call_out.collector
@@ -585,6 +600,13 @@ class Stepper:
         return {"static": self._operators(group, "static"), "dynamic": self._operators(group, "dynamic"),
                 "rows": (*rows, lo, hi), "parts": (self._dof_part, group.mode_start, group.mode_stop)}
 
+    def _tally(self, group: _Group) -> None:
+        """Count the kernel's windows of fixed rows checked and stepped again (then reset)."""
+        tally = group.work.tally
+        self.info["row_windows"] += int(tally[0])
+        self.info["row_windows_again"] += int(tally[1])
+        tally[:2] = 0
+
     def _work(self, group: _Group, n_rows: int) -> _kernel.Work:
         """The group's kernel scratch for a call of ``n_rows`` rows (made once per row count)."""
         if n_rows not in group.scratch:
@@ -632,6 +654,14 @@ class Stepper:
                 a[...] = b
         for a, b in zip(self._state[1:], state[1:]):
             a[...] = b
+
+
+def _window_dtype(system: System):
+    """The precision of the fixed rows' windows: float64 if the run keeps their forces (their
+    taut gaps come from the window's product), else float32 (only their sign is used)."""
+    output = system.case.output
+    kept = output.histories == "full" and output.keeps("row_force")
+    return np.float64 if kept else np.float32
 
 
 def _stepped_rows(surface: np.ndarray, columns: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector: np.ndarray):

@@ -1,0 +1,131 @@
+"""The modal solver's fixed rows (droppers) checked in windows of steps: the same active sets
+and the same numbers as checking every dropper at every step, whichever rows the windows watch
+and in either precision of their check; and the check's rounding bound."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from pantosim import presets
+from pantosim.case import case_from_dict
+from pantosim.simulator import simulate
+from pantosim.solvers import _kernel, modal
+
+REFERENCE = {k: v for k, v in presets.get("catenaries", "EN50318-2002").items() if k not in ("name", "citation")}
+LEADING = {"name": "leading", "preset": "EN50318-2002"}
+TRAILING = {"name": "trailing", "preset": "EN50318-2002", "offset": -45.0}
+KEPT = ("contact_force", "head_displacement", "wire_height", "position")
+
+
+def _case(histories="full", sections=None, pantographs=(LEADING,)):
+    catenary = copy.deepcopy(REFERENCE)
+    catenary.update(n_spans=4, element_length=1.0)
+    if sections:
+        catenary["sections"] = [{"start": s} for s in sections]
+    return case_from_dict({"catenary": catenary, "pantographs": [dict(p) for p in pantographs],
+                           "run": {"speed_kmh": 300.0, "skip_spans": 1, "dt": 2e-4, "mode_cutoff_hz": 100.0},
+                           "output": {"histories": histories}})
+
+
+def _run(monkeypatch, case, windowed, margin=modal.WATCH_MARGIN):
+    monkeypatch.setattr(modal, "WINDOWED", windowed)
+    monkeypatch.setattr(modal, "WATCH_MARGIN", margin)
+    return simulate(case, solver="modal")
+
+
+def _assert_same(every, windowed, histories="full"):
+    assert windowed.counters["active_set_solves"] == every.counters["active_set_solves"]
+    assert windowed.summary["pantographs"] == every.summary["pantographs"]
+    if histories == "full":
+        for name in KEPT:
+            assert np.array_equal(windowed.dataset[name].values, every.dataset[name].values), name
+        np.testing.assert_allclose(windowed.dataset.support_uplift_max.values, every.dataset.support_uplift_max.values,
+                                   rtol=1e-12, atol=1e-15)
+        # the droppers' tensions: the taut ones from the window's float64 product, in another order
+        tension_w, tension_e = windowed.dataset.row_force.values, every.dataset.row_force.values
+        assert np.array_equal(tension_w > 0.0, tension_e > 0.0)
+        assert np.abs(tension_w - tension_e).max() < 1e-9 * np.abs(tension_e).max()
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.25, 1e9])
+def test_windows_give_the_answers_of_every_dropper_at_every_step(monkeypatch, margin):
+    """Margin 0 watches only slack droppers (every slackening steps its window again), 1e9 all
+    of them after the first window: the same numbers either way."""
+    case = _case()
+    every = _run(monkeypatch, case, False)
+    windowed = _run(monkeypatch, case, True, margin)
+    run = windowed.summary["run"]
+    if margin < 1.0:
+        assert run["row_windows"] > 100
+        assert run["row_windows_again"] > 0  # the restart was exercised
+    else:  # the first window of each call, then every dropper at every step
+        assert 0 < run["row_windows"] < 10
+    slack = (every.dataset.row_force.values[1:] == 0.0).any(axis=1).sum()  # droppers that went slack
+    assert slack > 0
+    _assert_same(every, windowed)
+
+
+def test_windows_in_float32_give_the_same_statistics(monkeypatch):
+    """Without the droppers' histories, the check is in float32: only its sign is used."""
+    case = _case(histories="none", pantographs=(LEADING, TRAILING))
+    every = _run(monkeypatch, case, False)
+    windowed = _run(monkeypatch, case, True, 0.0)
+    assert windowed.summary["run"]["row_windows_again"] > 0
+    _assert_same(every, windowed, histories="none")
+
+
+def test_windows_on_a_line_of_sections_give_the_same_answers(monkeypatch):
+    case = _case(sections=[0.0, 120.0], pantographs=(LEADING, TRAILING))
+    every = _run(monkeypatch, case, False)
+    windowed = _run(monkeypatch, case, True)
+    assert windowed.summary["run"]["parts_live_max"] == 2
+    _assert_same(every, windowed)
+    for a, b in zip(windowed.summary["zones"], every.summary["zones"], strict=True):
+        assert a == b
+
+
+def _window(dtype, rng, steps=16, modes=1500, rows=6):
+    free = rng.normal(scale=1e-2, size=(steps, modes))
+    shapes = rng.normal(scale=0.04, size=(rows, modes))
+    return free, shapes, free.astype(dtype), np.ascontiguousarray(shapes.T, dtype=dtype)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_check_bounds_its_products_rounding(dtype):
+    """The bound holds for every product (an error above it fails), and is not loose by more
+    than the Cauchy–Schwarz step (a bound 1e4 times the error would slow, not break, the run)."""
+    rng = np.random.default_rng(7)
+    free, shapes, window, shapes_t = _window(dtype, rng)
+    error = np.abs(np.dot(window, shapes_t).astype(np.float64) - free @ shapes.T)  # the inputs' rounding too
+    unit = np.finfo(dtype).eps / 2
+    terms = shapes.shape[1] * unit
+    bound = ((terms / (1 - terms) * (1 + unit) ** 2 + 2 * unit + unit**2)
+             * np.linalg.norm(shapes, axis=1)[None, :] * np.linalg.norm(free, axis=1)[:, None])
+    assert (error <= bound).all()
+    assert (bound < 1e4 * error.max()).all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_check_watches_a_row_it_cannot_prove_taut(dtype):
+    rng = np.random.default_rng(3)
+    free, shapes, window, shapes_t = _window(dtype, rng)
+    steps, rows = free.shape[0], shapes.shape[0]
+    modal_part = free @ shapes.T
+    gap = np.full((steps, rows), -1e-3)  # every row taut by 1 mm ...
+    gap[5, 2] = -1e-9  # ... but one, taut by less than a float32 product can tell (float64 can)
+    gap[9, 4] = np.nan
+    o_gap = np.zeros((steps, 1 + rows))  # one moving row first
+    o_gap[:, 1:] = gap + modal_part  # its gap less the modes' free part, as the kernel keeps it
+    watched = np.zeros(rows, dtype=np.bool_)
+    taut = _kernel._check_window(window, np.linalg.norm(free, axis=1), shapes_t, np.linalg.norm(shapes, axis=1),
+                                 watched, o_gap, 0, steps, 1)
+    assert not taut
+    if dtype == np.float32:
+        assert watched.tolist() == [False, False, True, False, True, False]
+    else:
+        assert watched.tolist() == [False, False, False, False, True, False]
+    for f in np.flatnonzero(~watched):  # the proven rows' gaps, to their precision
+        np.testing.assert_allclose(o_gap[:, 1 + f], gap[:, f], atol=1e-6 if dtype == np.float32 else 1e-15)
