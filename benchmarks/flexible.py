@@ -16,9 +16,12 @@ after the warm runs, a cold first run with the kernels already compiled (modes o
 (the model built, its modes read from the cache), the loop per step, and end to end.
 ``--against REV`` times the one-pantograph case on REV (a git revision, in a temporary
 worktree) and on this tree, alternated in fresh processes on one thread (``--rounds``).
+``--histories full none`` runs the EN 50318 cases keeping their histories (the default: the
+droppers' forces among them, so their taut gaps are found in float64) and keeping statistics
+only (the droppers' windows checked in float32).
 
     python benchmarks/flexible.py [--repeats 3] [--solvers modal direct] [--meshes 0.5] [--cold]
-                                  [--sections 1 3 10] [--against 70e3a1c --rounds 3]
+                                  [--sections 1 3 10] [--against 70e3a1c --rounds 3] [--histories full none]
 """
 
 from __future__ import annotations
@@ -74,11 +77,12 @@ def cold_run(element_length: float, compiled: bool = False) -> tuple[float, floa
     return wall, usage.ru_maxrss / 1024
 
 
-def cases(element_length: float):
+def cases(element_length: float, histories: str = "full"):
     from pantosim.case import case_from_dict
 
     data = reference_case(250.0).to_toml_dict()
     data["catenary"]["element_length"] = element_length
+    data.setdefault("output", {})["histories"] = histories
     one = case_from_dict(data)
     data["pantographs"] = [{**data["pantographs"][0], "name": "leading"}, TRAILING]
     return one, case_from_dict(data)
@@ -166,6 +170,9 @@ def main() -> None:
     parser.add_argument("--sections", nargs="+", type=int, default=[], help="lines of this many tension sections")
     parser.add_argument("--against", metavar="REV", help="also time the reference on this git revision")
     parser.add_argument("--rounds", type=int, default=3, help="alternations with --against")
+    parser.add_argument("--histories", nargs="+", default=["full"], choices=["full", "none"],
+                        help="what the EN 50318 runs keep: with \"none\", no dropper force is written, so the "
+                             "modal solver checks the taut droppers in float32 (full: float64)")
     args = parser.parse_args()
     for mesh in args.meshes:
         if args.cold:
@@ -183,15 +190,21 @@ def main() -> None:
 
 
 def run_mesh(mesh: float, args) -> None:
-    one, two = cases(mesh)
-    for label, case in ((f"{mesh:g} m, one pantograph", one), (f"{mesh:g} m, two pantographs 200 m apart", two)):
+    for histories in args.histories:
+        one, two = cases(mesh, histories)
+        kept = "" if histories == "full" else f", histories {histories}"
+        run_pair(((f"{mesh:g} m, one pantograph{kept}", one), (f"{mesh:g} m, two pantographs{kept}", two)), args)
+
+
+def run_pair(labelled, args) -> None:
+    for label, case in labelled:
         for solver in args.solvers:
             if solver == "modal":
                 run_once(case, solver)  # modes into the cache, kernels compiled
             runs = [run_once(case, solver) for _ in range(args.repeats if solver == "modal" else 1)]
             total = statistics.median(r["total_s"] for r in runs)
             simulated = runs[0]["simulated_s"]
-            line = f"{label:<30} {solver:<7} end to end {total:7.2f} s = {simulated / total:6.2f}× real time"
+            line = f"{label:<40} {solver:<7} end to end {total:7.2f} s = {simulated / total:6.2f}× real time"
             if runs[0]["loop_s"] is not None:
                 loop = statistics.median(r["loop_s"] for r in runs)
                 line += (f"; loop {1e6 * loop / runs[0]['steps']:6.1f} µs/step = {simulated / loop:6.2f}× real time")

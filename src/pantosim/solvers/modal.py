@@ -342,30 +342,28 @@ class Stepper:
         """Part k's block of the structure's arrays for its fixed rows ``rows`` (their mode shapes,
         cross flexibility and residual columns G·N on the part's own DOFs, and their
         sensitivities among themselves), with the part's effective inverse ``inv_s``: the same for
-        every part of the same model and rows, so computed once for them (``_STRUCTURES``)."""
+        every part of the same model and rows, so computed once for them (``_STRUCTURES``); the
+        shapes and residual columns, which do not depend on ``inv_s``, once for every step kind."""
         fixed, model, part = self.system.catenary.fixed_rows, self._models[k], self._parts[k]
         weights = fixed.weights[rows]
         local = np.where(weights != 0, fixed.dofs[rows] - part.dof_offset, 0)
-        digest = hashlib.blake2b(digest_size=16)
-        for array in (local, weights, inv_s, np.array([weight])):
-            digest.update(np.ascontiguousarray(array).tobytes())
-        key = (id(model.phi), id(model.band), digest.hexdigest())
-        known = _STRUCTURES.get(key)
-        if known is not None and known[0] is model:
-            return known[1]
-        loads = np.zeros((len(rows), part.model.n_dofs))
-        for row in range(len(rows)):
-            acting = weights[row] != 0
-            np.add.at(loads[row], local[row, acting], weights[row, acting])
-        residual = residual_columns(part.model, model.freqs, model.phi, loads)
-        shapes = _mode_rows(model.phi, local, weights)
-        cross = (shapes * inv_s) @ model.phi.T + residual / weight
-        h = np.einsum("gk,fgk->fg", weights, cross[:, local])
-        block = (shapes, cross, residual, 0.5 * (h + h.T))
-        while len(_STRUCTURES) >= GROUP_MEMORY:
-            _STRUCTURES.pop(next(iter(_STRUCTURES)))
-        _STRUCTURES[key] = (model, block)  # the model kept alive, so that its arrays' ids stay its own
-        return block
+
+        def rows_block():
+            loads = np.zeros((len(rows), part.model.n_dofs))
+            for row in range(len(rows)):
+                acting = weights[row] != 0
+                np.add.at(loads[row], local[row, acting], weights[row, acting])
+            return _mode_rows(model.phi, local, weights), residual_columns(part.model, model.freqs, model.phi, loads)
+
+        key = ("rows", id(model.phi), id(model.band), _digest(local, weights))
+        shapes, residual = _remembered(key, model, rows_block)
+
+        def operators_block():
+            cross = (shapes * inv_s) @ model.phi.T + residual / weight
+            h = np.einsum("gk,fgk->fg", weights, cross[:, local])
+            return shapes, cross, residual, 0.5 * (h + h.T)
+
+        return _remembered((*key, _digest(inv_s, np.array([weight]))), model, operators_block)
 
     def _group_fixed(self, group: _Group) -> np.ndarray:
         """The structure's rows on a group's parts, in order (indices among the fixed rows)."""
@@ -654,6 +652,26 @@ class Stepper:
                 a[...] = b
         for a, b in zip(self._state[1:], state[1:]):
             a[...] = b
+
+
+def _digest(*arrays: np.ndarray) -> str:
+    digest = hashlib.blake2b(digest_size=16)
+    for array in arrays:
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()
+
+
+def _remembered(key: tuple, model: _PartModel, compute):
+    """``compute()`` for a part's model, kept in ``_STRUCTURES`` under ``key`` (which holds the
+    ids of the model's arrays: a hit must hold the very same arrays, kept alive by the entry)."""
+    known = _STRUCTURES.get(key)
+    if known is not None and known[0].phi is model.phi and known[0].band is model.band:
+        return known[1]
+    value = compute()
+    while len(_STRUCTURES) >= 2 * GROUP_MEMORY:
+        _STRUCTURES.pop(next(iter(_STRUCTURES)))
+    _STRUCTURES[key] = (model, value)
+    return value
 
 
 def _window_dtype(system: System):
