@@ -166,15 +166,16 @@ class Work(NamedTuple):
     saved_support: np.ndarray  # (S,) support maxima
     nonzero: np.ndarray  # (R,) int: the rows with a multiplier at a step
     tally: np.ndarray  # (3,) int64: windows checked, windows stepped again; the solves at the window's start
-    watch_margin: float  # a row is watched while its margin is below this share of its margin at rest
+    watch_margin: float  # a row is watched while its margin is below this share of its margin at rest,
+    watch_near: float  # or while its flexibility to a moving row exceeds this share of the largest such
 
 
 def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n_probes: int, n_fixed: int = 0,
-                  window_dtype=None, watch_margin: float = 0.25) -> Work:
+                  window_dtype=None, watch_margin: float = 0.25, watch_near: float = 0.5) -> Work:
     """Scratch for calls of up to ``n_rows`` contact rows (``with_rows`` narrows it to fewer), of
     which the last ``n_fixed`` are the structure's, checked in windows in ``window_dtype``
-    (None: every structure row at every step), those with less than ``watch_margin`` of their
-    margin at rest at every step."""
+    (None: every structure row at every step): at every step those with less than
+    ``watch_margin`` of their margin at rest, or near a moving row (``watch_near``, see ``_watch``)."""
     r = n_rows
     window = np.zeros((0 if window_dtype is None else WINDOW_STEPS, m), dtype=window_dtype or np.float64)
     return Work(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m), np.zeros((max(1, r + n_forces), m)),
@@ -184,7 +185,7 @@ def allocate_work(m: int, d: int, n_rows: int, n_forces: int, n_supports: int, n
                 np.zeros((SUPPORT_BATCH, n_supports)), np.zeros((SUPPORT_BATCH, m)),
                 np.zeros(n_fixed, dtype=np.bool_), window, np.zeros(WINDOW_STEPS), np.zeros((7, m)),
                 np.zeros((4, d)), np.zeros(r, dtype=np.bool_), np.zeros(n_supports), np.zeros(r, dtype=np.int64),
-                np.zeros(3, dtype=np.int64), float(watch_margin))
+                np.zeros(3, dtype=np.int64), float(watch_margin), float(watch_near))
 
 
 def with_rows(work: Work, n_rows: int) -> Work:
@@ -290,7 +291,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     o_gap, o_collector, o_fwire, o_probe = out
     (upred, vpred, free, fnew, shapes, shape_lo, shape_hi, qpred, qvpred, qfree, h, d0, mult, gap, kappa, force, lcp,
      batch, batch_residual, probe_batch, watched, window, window_norm, saved, saved_chain, saved_active,
-     saved_support, nonzero, tally, watch_margin) = work
+     saved_support, nonzero, tally, watch_margin, watch_near) = work
     dt, alpha, beta, gamma, a0, _, weight, every = coef
 
     n = o_gap.shape[0]
@@ -522,7 +523,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 sample, probed, batched = saved_sample, saved_probed, saved_batched
                 continue
             tally[0] += 1
-            _watch(watched, o_gap, surface, start, i + 1, n_mov, watch_margin)
+            _watch(watched, o_gap, surface, start, i + 1, n_mov, watch_margin, watch_near, h)
         if probed == probe_batch.shape[0]:
             _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, i + 1)
             probed = 0
@@ -617,10 +618,13 @@ def _check_window(window, window_norm, shapes_t, norms, watched, o_gap, start, c
 
 
 @njit(cache=True)
-def _watch(watched, o_gap, surface, start, end, n_mov, share):
+def _watch(watched, o_gap, surface, start, end, n_mov, share, near, h):
     """Which rows the next window watches: those whose slack margin (−gap, m) over the window,
     or its linear trend to the next window's end, falls below ``share`` of their margin at rest
-    (their offset). Only the speed depends on this choice, never a result."""
+    (their offset), and those next to a moving row: whose flexibility to it at the window's end
+    (h, m/N) exceeds ``near`` of the largest (a dropper goes from taut to slack within a few
+    milliseconds as a pantograph reaches it). Only the speed depends on this choice, never a
+    result: a row left unwatched that slackens steps its window again."""
     for f in range(watched.shape[0]):
         r = n_mov + f
         lowest = np.inf
@@ -628,6 +632,13 @@ def _watch(watched, o_gap, surface, start, end, n_mov, share):
             lowest = min(lowest, -o_gap[s, r])
         trend = -2.0 * o_gap[end - 1, r] + o_gap[start, r]
         watched[f] = min(lowest, trend) < share * surface[start, r]
+    for p in range(n_mov):  # (a row off every bar has no flexibility to any: its top is 0)
+        top = 0.0
+        for f in range(watched.shape[0]):
+            top = max(top, abs(h[p, n_mov + f]))
+        for f in range(watched.shape[0]):
+            if abs(h[p, n_mov + f]) > near * top:
+                watched[f] = True
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -52,7 +52,8 @@ NAME = "modal"
 SECTION_LINGER_S = 0.05  # s a part is stepped on after the train has left it (its free decay)
 GROUP_MEMORY = 4  # stacked groups of live parts kept ready (and parts' structure blocks)
 WINDOWED = True  # check the fixed rows in windows (False: each at every step, the reference for tests)
-WATCH_MARGIN = 0.25  # a fixed row is checked at every step while its margin is below this share of its margin at rest
+WATCH_MARGIN = 0.25  # a fixed row is checked at every step while its margin is below this share of its margin at rest,
+WATCH_NEAR = 0.5  # or its flexibility to a pantograph's row above this share of the largest (``_kernel._watch``)
 _STACKS: dict = {}  # stacked arrays of groups without probes, by the part models they stack
 _RISES: dict = {}  # static rises at sampled points, by the part models and the points and forces
 _STRUCTURES: dict = {}  # a part's block of its fixed rows' arrays, by its model, rows and coefficients
@@ -488,7 +489,8 @@ class Stepper:
         if group.work is None:
             group.work = _kernel.allocate_work(len(group.omega2), s.chain_dofs, n_r, n_f,
                                                group.fixed.support_residual.shape[1], len(s.probe_x),
-                                               len(structure.shapes), self._window_dtype, WATCH_MARGIN)
+                                               len(structure.shapes), self._window_dtype, WATCH_MARGIN,
+                                               WATCH_NEAR)
         out = ChunkOutputs.allocate(chunk.size, n_r, n_f, len(s.probe_x))
         # the rows this group may step: the moving rows, and the structure's rows on its parts
         moving, own = s.rows.moving, self._group_fixed(group)

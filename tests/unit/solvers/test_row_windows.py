@@ -30,9 +30,10 @@ def _case(histories="full", sections=None, pantographs=(LEADING,)):
                            "output": {"histories": histories}})
 
 
-def _run(monkeypatch, case, windowed, margin=modal.WATCH_MARGIN):
+def _run(monkeypatch, case, windowed, margin=modal.WATCH_MARGIN, near=modal.WATCH_NEAR):
     monkeypatch.setattr(modal, "WINDOWED", windowed)
     monkeypatch.setattr(modal, "WATCH_MARGIN", margin)
+    monkeypatch.setattr(modal, "WATCH_NEAR", near)
     return simulate(case, solver="modal")
 
 
@@ -50,13 +51,13 @@ def _assert_same(every, windowed, histories="full"):
         assert np.abs(tension_w - tension_e).max() < 1e-9 * np.abs(tension_e).max()
 
 
-@pytest.mark.parametrize("margin", [0.0, 0.25, 1e9])
-def test_windows_give_the_answers_of_every_dropper_at_every_step(monkeypatch, margin):
-    """Margin 0 watches only slack droppers (every slackening steps its window again), 1e9 all
-    of them after the first window: the same numbers either way."""
+@pytest.mark.parametrize("margin,near", [(0.0, np.inf), (modal.WATCH_MARGIN, modal.WATCH_NEAR), (1e9, 0.0)])
+def test_windows_give_the_answers_of_every_dropper_at_every_step(monkeypatch, margin, near):
+    """Margin 0 and no nearness watch only slack droppers (every slackening steps its window
+    again), margin 1e9 all of them after the first window: the same numbers either way."""
     case = _case()
     every = _run(monkeypatch, case, False)
-    windowed = _run(monkeypatch, case, True, margin)
+    windowed = _run(monkeypatch, case, True, margin, near)
     run = windowed.summary["run"]
     if margin < 1.0:
         assert run["row_windows"] > 100
@@ -72,7 +73,7 @@ def test_windows_in_float32_give_the_same_statistics(monkeypatch):
     """Without the droppers' histories, the check is in float32: only its sign is used."""
     case = _case(histories="none", pantographs=(LEADING, TRAILING))
     every = _run(monkeypatch, case, False)
-    windowed = _run(monkeypatch, case, True, 0.0)
+    windowed = _run(monkeypatch, case, True, 0.0, np.inf)
     assert windowed.summary["run"]["row_windows_again"] > 0
     _assert_same(every, windowed, histories="none")
 
