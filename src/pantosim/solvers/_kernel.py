@@ -380,24 +380,9 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 window[i - start, j] = free[j]
                 total += free[j] * free[j]
             window_norm[i - start] = np.sqrt(total)
-        for f in range(n_fix):  # the structure's rows: known shapes and sensitivities
-            r = n_mov + f
-            if lazy and not watched[f]:
-                d0[r] = -np.inf  # taut, to be checked at the window's end: it cannot enter the active set
-            else:
-                total = 0.0
-                # over the row's part's modes (its shape is zero on the others), as views indexed
-                # from 0: an index from an array's value could be negative, and its wraparound check
-                # per element stops the loop's vectorisation (four times slower)
-                row, own = structure_shapes[f, mode_lo[r]:mode_hi[r]], free[mode_lo[r]:mode_hi[r]]
-                for j in range(row.shape[0]):
-                    total += row[j] * own[j]
-                d0[r] = -total - surface[i, r]
-            for p in range(n_mov):
-                link = 0.0
-                for k in range(4):
-                    link += rweights[i, p, k] * structure_cross[f, rdofs[i, p, k]]
-                h[p, r] = h[r, p] = link
+        if n_fix > 0:
+            _structure_gaps(structure_shapes, structure_cross, free, surface, rdofs, rweights, mode_lo, mode_hi,
+                            watched, lazy, n_mov, i, d0, h)
         solved = resolve_active_set(h, d0, kappa, active, mult, gap, lcp) if n_r > 0 else 0
         if solved < 0:
             if lazy:  # perhaps from a row taken as taut: the window again, every row watched
@@ -465,24 +450,9 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 diverged = True
             o_gap[i, r] = gap[r]
             o_collector[i, r] = q[collector[r]] if collector[r] >= 0 else 0.0
-        n_nonzero = 0
-        if lazy:
-            for r in range(n_r):
-                if mult[r] != 0.0:
-                    nonzero[n_nonzero] = r
-                    n_nonzero += 1
-        for f in range(n_fix):
-            r = n_mov + f
-            o_collector[i, r] = 0.0
-            if lazy and not watched[f]:  # its gap less the modes' free part, which the window's check subtracts
-                total = -surface[i, r]
-                for k in range(n_nonzero):
-                    total += h[r, nonzero[k]] * mult[nonzero[k]]
-                o_gap[i, r] = total
-            else:
-                if not abs(gap[r]) <= 1e30:
-                    diverged = True
-                o_gap[i, r] = gap[r]
+        if n_fix > 0 and not _structure_outputs(gap, mult, h, surface, watched, lazy, n_mov, i, nonzero, o_gap,
+                                                o_collector):
+            diverged = True
         for f in range(n_f):
             total = 0.0
             for j in range(m):
@@ -546,7 +516,58 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     return -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FASTMATH)
+def _structure_gaps(shapes, cross, free, surface, rdofs, rweights, mode_lo, mode_hi, watched, lazy, n_mov, i, d0, h):
+    """The structure's rows at step i: their free gaps d0 (an unwatched row's −∞: taut, checked
+    at the window's end, it cannot enter the active set) and their sensitivities to the moving
+    rows in h, from their known shapes and cross flexibility. (Out of ``run_steps``, like the
+    other window pieces: one function of all of them took LLVM half as long again to compile.)"""
+    for f in range(shapes.shape[0]):
+        r = n_mov + f
+        if lazy and not watched[f]:
+            d0[r] = -np.inf
+        else:
+            total = 0.0
+            # over the row's part's modes (its shape is zero on the others), as views indexed
+            # from 0: an index from an array's value could be negative, and its wraparound check
+            # per element stops the loop's vectorisation (four times slower)
+            row, own = shapes[f, mode_lo[r]:mode_hi[r]], free[mode_lo[r]:mode_hi[r]]
+            for j in range(row.shape[0]):
+                total += row[j] * own[j]
+            d0[r] = -total - surface[i, r]
+        for p in range(n_mov):
+            link = 0.0
+            for k in range(4):
+                link += rweights[i, p, k] * cross[f, rdofs[i, p, k]]
+            h[p, r] = h[r, p] = link
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _structure_outputs(gap, mult, h, surface, watched, lazy, n_mov, i, nonzero, o_gap, o_collector):
+    """The structure's rows' outputs at step i: a watched row's gap, an unwatched one's gap less
+    its modes' free part (which the window's check subtracts). Returns whether all are finite."""
+    n_nonzero = 0
+    if lazy:
+        for r in range(gap.shape[0]):
+            if mult[r] != 0.0:
+                nonzero[n_nonzero] = r
+                n_nonzero += 1
+    finite = True
+    for f in range(watched.shape[0]):
+        r = n_mov + f
+        o_collector[i, r] = 0.0
+        if lazy and not watched[f]:
+            total = -surface[i, r]
+            for k in range(n_nonzero):
+                total += h[r, nonzero[k]] * mult[nonzero[k]]
+            o_gap[i, r] = total
+        else:
+            finite = finite and abs(gap[r]) <= 1e30  # false for NaN and inf too
+            o_gap[i, r] = gap[r]
+    return finite
+
+
+@njit(cache=True)
 def _open_window(windowed, watched, active, n_mov, state, upred, vpred, free, saved, saved_chain, saved_active,
                  saved_support, tally):
     """At a window's start: watch every row that is slack (only a taut row may go unchecked), and
@@ -569,7 +590,7 @@ def _open_window(windowed, watched, active, n_mov, state, upred, vpred, free, sa
     return lazy
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _restart(start, watched, tally, state, upred, vpred, free, saved, saved_chain, saved_active, saved_support):
     """Back to the window's start, to step it again with more rows watched: the step, and
     whether rows stay unwatched."""
