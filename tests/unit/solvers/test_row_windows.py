@@ -130,3 +130,34 @@ def test_the_check_watches_a_row_it_cannot_prove_taut(dtype):
         assert watched.tolist() == [False, False, False, False, True, False]
     for f in np.flatnonzero(~watched):  # the proven rows' gaps, to their precision
         np.testing.assert_allclose(o_gap[:, 1 + f], gap[:, f], atol=1e-6 if dtype == np.float32 else 1e-15)
+
+
+def _captured_call(monkeypatch, case):
+    """The arguments of one of a run's kernel calls (a chunk of steps with droppers)."""
+    calls = []
+    original = _kernel.run_steps
+
+    def keep(*args):
+        if args[-2].gap.shape[0] > 200 and not calls:
+            calls.append(copy.deepcopy(args))
+        return original(*args)
+
+    monkeypatch.setattr(_kernel, "run_steps", keep)
+    simulate(case, solver="modal")
+    return calls[0]
+
+
+@pytest.mark.parametrize("step", [100, 127, 128])
+def test_a_run_that_diverges_in_a_window_stops_at_the_same_step(monkeypatch, step):
+    """A step whose numbers are not finite: the window is stepped again with every row watched,
+    and the run stops at that step, as when every row is checked at every step."""
+    args = list(_captured_call(monkeypatch, _case(histories="none")))
+    loads = args[5]
+    loads.pantograph_response[step:] = np.nan
+    work = args[-1]
+    assert work.window.shape[0] > 0 and work.window.dtype == np.float32
+    every = copy.deepcopy(args)
+    every[-1] = every[-1]._replace(window=np.zeros((0, work.window.shape[1]), dtype=np.float32))
+    assert _kernel.run_steps(*every) == step
+    assert _kernel.run_steps(*args) == step
+    assert np.array_equal(args[-2].gap[:step, 0], every[-2].gap[:step, 0])  # the pantograph's row before it
