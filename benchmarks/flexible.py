@@ -16,12 +16,12 @@ after the warm runs, a cold first run with the kernels already compiled (modes o
 (the model built, its modes read from the cache), the loop per step, and end to end.
 ``--against REV`` times the one-pantograph case on REV (a git revision, in a temporary
 worktree) and on this tree, alternated in fresh processes on one thread (``--rounds``).
-``--histories full none`` runs the EN 50318 cases keeping their histories (the default: the
-droppers' forces among them, so their taut gaps are found in float64) and keeping statistics
-only (the droppers' windows checked in float32).
+``--histories none full`` runs the EN 50318 cases keeping statistics only (the reference
+case's own setting and the default: the taut droppers are checked in float32) and keeping
+every history (the droppers' forces among them, so their taut gaps are found in float64).
 
     python benchmarks/flexible.py [--repeats 3] [--solvers modal direct] [--meshes 0.5] [--cold]
-                                  [--sections 1 3 10] [--against 70e3a1c --rounds 3] [--histories full none]
+                                  [--sections 1 3 10] [--against 70e3a1c --rounds 3] [--histories none full]
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def cold_run(element_length: float, compiled: bool = False) -> tuple[float, floa
     return wall, usage.ru_maxrss / 1024
 
 
-def cases(element_length: float, histories: str = "full"):
+def cases(element_length: float, histories: str = "none"):
     from pantosim.case import case_from_dict
 
     data = reference_case(250.0).to_toml_dict()
@@ -170,9 +170,10 @@ def main() -> None:
     parser.add_argument("--sections", nargs="+", type=int, default=[], help="lines of this many tension sections")
     parser.add_argument("--against", metavar="REV", help="also time the reference on this git revision")
     parser.add_argument("--rounds", type=int, default=3, help="alternations with --against")
-    parser.add_argument("--histories", nargs="+", default=["full"], choices=["full", "none"],
-                        help="what the EN 50318 runs keep: with \"none\", no dropper force is written, so the "
-                             "modal solver checks the taut droppers in float32 (full: float64)")
+    parser.add_argument("--histories", nargs="+", default=["none"], choices=["none", "full"],
+                        help="what the EN 50318 runs keep: \"none\" (the reference case's own: statistics only, "
+                             "so the modal solver checks the taut droppers in float32) or \"full\" (the droppers' "
+                             "forces too, found in float64)")
     args = parser.parse_args()
     for mesh in args.meshes:
         if args.cold:
@@ -192,7 +193,7 @@ def main() -> None:
 def run_mesh(mesh: float, args) -> None:
     for histories in args.histories:
         one, two = cases(mesh, histories)
-        kept = "" if histories == "full" else f", histories {histories}"
+        kept = "" if histories == "none" else f", histories {histories}"
         run_pair(((f"{mesh:g} m, one pantograph{kept}", one), (f"{mesh:g} m, two pantographs{kept}", two)), args)
 
 

@@ -324,7 +324,7 @@ def check_chunk(system: System, chunk, row_force: np.ndarray, outputs: ChunkOutp
     under a moving force metres from rest, or the contact line lifted beyond the range of its
     linear model (``uplift_limit`` of the catenary's parameters)."""
     time, train_x = chunk.time, chunk.train_x
-    contact = system.rows.collector >= 0  # rows on a pantograph (not the structure's own, whose head is 0)
+    contact = np.flatnonzero(system.rows.collector >= 0)  # rows on a pantograph (not the structure's, whose head is 0)
     heights = np.column_stack([outputs.collector[:, contact], outputs.force_wire])
     lift = np.column_stack([outputs.collector[:, contact] - outputs.gap[:, contact] - chunk.row_surface[:, contact],
                             outputs.force_wire - chunk.force_surface])  # the wire's rise from rest, m

@@ -49,9 +49,9 @@ class Chunk:
     time: np.ndarray  # (n,) s
     train_x: np.ndarray  # (n,) m, leading pantograph's reference point
     speed: np.ndarray  # (n,) m/s
-    row_dofs: np.ndarray  # (n, R, 4)
-    row_weights: np.ndarray  # (n, R, 4)
-    row_surface: np.ndarray  # (n, R) m (the offset, for fixed rows)
+    row_dofs: np.ndarray  # (n, R_moving, 4): the moving rows (the fixed ones are ``catenary.fixed_rows``)
+    row_weights: np.ndarray  # (n, R_moving, 4)
+    row_surface: np.ndarray  # (n, R_moving) m
     force_dofs: np.ndarray  # (n, F, 4)
     force_weights: np.ndarray  # (n, F, 4)
     force_values: np.ndarray  # (n, F) N
@@ -119,16 +119,7 @@ class System:
         speed = trajectory.speed(time)
         rows, n = self.rows, len(time)
         x = train_x[:, None] + rows.offset[None, :rows.moving]
-        dofs, weights, surface = self._moving_geometry(x)
-        if rows.count > rows.moving:  # every row at every step (the kernels' layout), the fixed ones alike
-            moving_dofs, moving_weights, moving_surface = dofs, weights, surface
-            dofs = np.empty((n, rows.count, POINT_DOFS), dtype=np.int64)
-            weights, surface = np.empty((n, rows.count, POINT_DOFS)), np.empty((n, rows.count))
-            dofs[:, :rows.moving], weights[:, :rows.moving], surface[:, :rows.moving] = (moving_dofs, moving_weights,
-                                                                                        moving_surface)
-            fixed = self.catenary.fixed_rows
-            dofs[:, rows.moving:], weights[:, rows.moving:], surface[:, rows.moving:] = (fixed.dofs, fixed.weights,
-                                                                                        fixed.offset)
+        dofs, weights, surface = self._moving_geometry(x)  # the fixed rows do not move: not repeated per step
         speed_kmh = 3.6 * speed
         if self.moving_forces:
             offsets = np.array([p.offset for p in self.moving_forces], dtype=float)

@@ -495,7 +495,12 @@ class Stepper:
         # the rows this group may step: the moving rows, and the structure's rows on its parts
         moving, own = s.rows.moving, self._group_fixed(group)
         candidates = np.concatenate([np.arange(moving), moving + own])
-        resting = np.setdiff1d(np.arange(moving, n_r), candidates)  # the structure's rows elsewhere
+        if len(own) < n_r - moving:
+            # the structure's rows on parts not stepped: at rest, their gap −offset (a part is at
+            # rest before it joins; after it leaves, nothing of it reaches the train); the rows
+            # stepped are written over below. (One block for all: a fancy index per chunk was a
+            # tenth of a long line's run.)
+            out.gap[:, moving:], out.collector[:, moving:] = -s.catenary.fixed_rows.offset, 0.0
         # the candidates' modes: the moving rows' step by step; the structure's, which never move, once
         moving_lo, moving_hi = self._point_modes(group, chunk.row_dofs[:, :moving], chunk.row_weights[:, :moving])
         fixed = s.catenary.fixed_rows
@@ -518,7 +523,7 @@ class Stepper:
             _kernel.clear_moved_rows(work.shapes, work.shape_lo, work.shape_hi, shape_lo, shape_hi)
             row_dofs, row_weights, row_surface, self_residual = self._gathered(group, chunk.row_dofs[a:b],
                                                                           chunk.row_weights[a:b],
-                                                                          chunk.row_surface[a:b], stepped, moving)
+                                                                          chunk.row_surface[a:b], stepped, rows=True)
             force_dofs, force_weights = chunk.force_dofs[a:b], chunk.force_weights[a:b]
             if n_f:  # moving forces, renumbered into the stack; their residual rise raises the rows' surfaces
                 force_dofs, force_weights, _, _ = self._gathered(group, force_dofs, force_weights,
@@ -548,10 +553,6 @@ class Stepper:
                 # a row off every bar: its head is where the head's stepped row has it, its surface far above
                 out.collector[a:b, absent] = call_out.collector[:, head_row]
                 out.gap[a:b, absent] = out.collector[a:b, absent] - chunk.row_surface[a:b, absent]
-                # a dropper of a part not stepped: at rest, its gap −offset (the part is at rest
-                # before it joins; after it leaves, nothing of it reaches the train)
-                out.collector[a:b, resting] = 0.0
-                out.gap[a:b, resting] = -fixed.offset[resting - moving]  # their surface, as every step's
             if failed >= 0:
                 self._keep_state(group, state)
                 raise SimulationDiverged(float(chunk.time[a + failed]), float(chunk.train_x[a + failed]),
@@ -595,8 +596,11 @@ class Stepper:
         group = self._group(tuple(range(len(self._parts))))
         assert not group.dof_shift.any()  # every part, in order: the catenary's numbering
         rows = self._gathered(group, chunk.row_dofs, chunk.row_weights, chunk.row_surface,
-                              np.arange(self.system.rows.count))
-        lo, hi = self._point_modes(group, chunk.row_dofs, chunk.row_weights)
+                              np.arange(self.system.rows.count), rows=True)
+        fixed = self.system.catenary.fixed_rows  # every row at every step: the moving rows', then the fixed ones'
+        every_row = [np.concatenate([moving, np.broadcast_to(still, (chunk.size, *still.shape))], axis=1)
+                     for moving, still in ((chunk.row_dofs, fixed.dofs), (chunk.row_weights, fixed.weights))]
+        lo, hi = self._point_modes(group, *every_row)
         return {"static": self._operators(group, "static"), "dynamic": self._operators(group, "dynamic"),
                 "rows": (*rows, lo, hi), "parts": (self._dof_part, group.mode_start, group.mode_stop)}
 
@@ -613,27 +617,31 @@ class Stepper:
             group.scratch[n_rows] = _kernel.with_rows(group.work, n_rows)
         return group.scratch[n_rows]
 
-    def _gathered(self, group: _Group, dofs, weights, surface, columns, fixed_from: int | None = None):
+    def _gathered(self, group: _Group, dofs, weights, surface, columns, rows: bool = False):
         """Points ``columns`` (increasing) of a run of steps, as the kernel takes them
-        (``_kernel.gather_points``). Points from column ``fixed_from`` on (the structure's rows)
-        do not move: they are gathered at the first step and copied to the others."""
+        (``_kernel.gather_points``), from their points at each step (dofs, weights, surface:
+        (n, P)). For the contact ``rows``, columns from the system's moving rows on are the
+        structure's rows: from the fixed rows, which do not move, gathered once and copied to
+        every step."""
         n = (len(dofs), len(columns))
         out = (np.empty((*n, 4), dtype=np.int64), np.empty((*n, 4)), np.empty(n), np.empty(n))
-        split = len(columns) if fixed_from is None else int(np.searchsorted(columns, fixed_from))
-        if split == len(columns) or len(dofs) <= 1:
+        moving = self.system.rows.moving
+        split = int(np.searchsorted(columns, moving)) if rows else len(columns)
+        if split == len(columns):
             _kernel.gather_points(dofs, weights, surface, columns, self._dof_part, group.dof_shift, group.band, *out)
             return out
-        moving = tuple(array[:, :split] for array in out)
-        fixed = tuple(array[:1, split:] for array in out)
-        for part, cols, steps in ((moving, columns[:split], slice(None)), (fixed, columns[split:], slice(0, 1))):
+        fixed = self.system.catenary.fixed_rows
+        own = columns[split:] - moving
+        sources = ((dofs, weights, surface, columns[:split], n[0]),
+                   (fixed.dofs[None, own], fixed.weights[None, own], fixed.offset[None, own], np.arange(len(own)), 1))
+        for (p_dofs, p_weights, p_surface, cols, steps), part in zip(sources, (slice(0, split), slice(split, None))):
             if len(cols):
-                gathered = tuple(np.empty(array.shape, dtype=array.dtype) for array in part)
-                _kernel.gather_points(dofs[steps], weights[steps], surface[steps], cols, self._dof_part,
-                                      group.dof_shift, group.band, *gathered)
-                for array, value in zip(part, gathered):
-                    array[...] = value
-        for array in out:  # the structure's rows: the first step's at every step
-            array[1:, split:] = array[:1, split:]
+                gathered = (np.empty((steps, len(cols), 4), dtype=np.int64), np.empty((steps, len(cols), 4)),
+                            np.empty((steps, len(cols))), np.empty((steps, len(cols))))
+                _kernel.gather_points(p_dofs, p_weights, p_surface, cols, self._dof_part, group.dof_shift,
+                                      group.band, *gathered)
+                for array, value in zip(out, gathered):
+                    array[:, part] = value  # the fixed rows' one step, broadcast to every step
         return out
 
     def _point_modes(self, group: _Group, dofs: np.ndarray, weights: np.ndarray):
@@ -686,14 +694,13 @@ def _window_dtype(system: System):
 
 def _stepped_rows(surface: np.ndarray, columns: np.ndarray, lo: np.ndarray, hi: np.ndarray, collector: np.ndarray):
     """Which of rows ``columns`` (C,) a kernel call steps, over steps whose surfaces are
-    ``surface`` (n, R, all rows) and whose rows keep modes lo .. hi − 1 (C,): all but those off
+    ``surface`` (n, R_moving) and whose rows keep modes lo .. hi − 1 (C,): all but those off
     every bar throughout (no weight, the absent surface far above the head: they carry nothing)
     that share their head with a stepped row. Returns the stepped rows and the others (positions
     among ``columns``), and for each other the position among the stepped of a row on its head."""
-    off = lo == hi
+    off = (lo == hi) & (collector >= 0)  # a pantograph's row (the structure's rows are on their part)
     if off.any():  # (rarely: a line's slot with no bar, or a point at a held node)
         off[off] &= (surface[:, columns[off]] >= ABSENT_HEIGHT).all(axis=0)
-        off &= collector >= 0
         off &= np.isin(collector, collector[~off])
     stepped, absent = np.flatnonzero(~off), np.flatnonzero(off)
     head_row = np.array([np.flatnonzero(collector[stepped] == collector[r])[0] for r in absent], dtype=np.int64)
