@@ -273,7 +273,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
     Returns −1, or the index i at which the run diverged (non-finite or runaway values, or an
     active set that did not settle).
 
-    The structure's rows (droppers) are checked in windows of ``SUPPORT_BATCH`` steps when the
+    The structure's rows (droppers) are checked in windows of ``WINDOW_STEPS`` steps when the
     work has a window buffer: a watched row's free gap is found at every step, as every row's
     is without windows; an unwatched row is taken as taut, and at the window's end one matrix
     product gives its gaps at all the window's steps with a rounding bound (``_check_window``).
@@ -493,6 +493,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
                 sample, probed, batched = saved_sample, saved_probed, saved_batched
                 continue
             tally[0] += 1
+        if closing and windowed:  # (after a window with every row watched too: rows may be let go)
             _watch(watched, o_gap, surface, start, i + 1, n_mov, watch_margin, watch_near, h)
         if probed == probe_batch.shape[0]:
             _flush_probes(probe_batch, probe_rows_t, probe_lo, probe_hi, probed, o_probe, i + 1)

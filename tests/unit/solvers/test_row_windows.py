@@ -161,3 +161,23 @@ def test_a_run_that_diverges_in_a_window_stops_at_the_same_step(monkeypatch, ste
     assert _kernel.run_steps(*every) == step
     assert _kernel.run_steps(*args) == step
     assert np.array_equal(args[-2].gap[:step, 0], every[-2].gap[:step, 0])  # the pantograph's row before it
+
+
+def test_the_watch_lets_go_of_a_row_far_from_slack_and_keeps_the_others():
+    """After a window, a row is watched if its margin fell below the share of its rest margin
+    (or is heading there), or if it is next to the moving row; every other row is let go, also
+    when all were watched (a window that checked every row at every step)."""
+    steps, offset = 8, 1e-3
+    surface = np.full((steps, 5), offset)  # one moving row, then four droppers at rest margin 1 mm
+    o_gap = np.full((steps, 5), -offset)  # ... all at rest,
+    o_gap[:, 2] = -0.1 * offset  # but one at a tenth of its margin,
+    o_gap[:, 3] = np.linspace(-offset, -0.6 * offset, steps)  # one heading for slack,
+    h = np.zeros((5, 5))
+    h[0, 1:] = [1e-6, 1e-7, 1e-7, 8e-7]  # and one close to the pantograph's row, as the nearest
+    watched = np.ones(4, dtype=np.bool_)
+    _kernel._watch(watched, o_gap, surface, 0, steps, 1, 0.25, 0.5, h)
+    assert watched.tolist() == [True, True, True, True]
+    h[0, 1:] = [1e-7, 1e-7, 1e-7, 1e-6]
+    o_gap[:, 3] = -offset
+    _kernel._watch(watched, o_gap, surface, 0, steps, 1, 0.25, 0.5, h)
+    assert watched.tolist() == [False, True, False, True]
