@@ -521,8 +521,7 @@ def run_steps(first, coef, modes, chain, rows, loads, fixed, structure, state, o
 def _structure_gaps(shapes, cross, free, surface, rdofs, rweights, mode_lo, mode_hi, watched, lazy, n_mov, i, d0, h):
     """The structure's rows at step i: their free gaps d0 (an unwatched row's −∞: taut, checked
     at the window's end, it cannot enter the active set) and their sensitivities to the moving
-    rows in h, from their known shapes and cross flexibility. (Out of ``run_steps``, like the
-    other window pieces: one function of all of them took LLVM half as long again to compile.)"""
+    rows in h, from their known shapes and cross flexibility."""
     for f in range(shapes.shape[0]):
         r = n_mov + f
         if lazy and not watched[f]:
