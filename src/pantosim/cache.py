@@ -50,14 +50,16 @@ def fingerprint(*parts: sp.spmatrix | np.ndarray) -> str:
     known = _DIGESTS.get(key)
     if known is not None and all(a is b for a, b in zip(known[0], parts)):
         return known[1]
-    digest = _digest(parts)
+    digest = content_digest(*parts)
     while len(_DIGESTS) >= 4 * MEMORY_SIZE:
         _DIGESTS.pop(next(iter(_DIGESTS)))
     _DIGESTS[key] = (parts, digest)
     return digest
 
 
-def _digest(parts) -> str:
+def content_digest(*parts: sp.spmatrix | np.ndarray) -> str:
+    """A digest of sparse matrices and arrays by their content alone (``fingerprint`` without
+    its memory, for arrays made on the spot)."""
     digest = hashlib.sha256()
     for part in parts:
         if sp.issparse(part):

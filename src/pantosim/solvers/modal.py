@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..cache import cached, fingerprint
+from ..cache import cached, content_digest, fingerprint
 from ..catenary.interface import ABSENT_HEIGHT
 from ..errors import CaseError, SimulationDiverged
 from ..integrators import Newmark
@@ -356,7 +356,7 @@ class Stepper:
                 np.add.at(loads[row], local[row, acting], weights[row, acting])
             return _mode_rows(model.phi, local, weights), residual_columns(part.model, model.freqs, model.phi, loads)
 
-        key = ("rows", id(model.phi), id(model.band), _digest(local, weights))
+        key = ("rows", id(model.phi), id(model.band), content_digest(local, weights))
         shapes, residual = _remembered(key, model, rows_block)
 
         def operators_block():
@@ -364,7 +364,7 @@ class Stepper:
             h = np.einsum("gk,fgk->fg", weights, cross[:, local])
             return shapes, cross, residual, 0.5 * (h + h.T)
 
-        return _remembered((*key, _digest(inv_s, np.array([weight]))), model, operators_block)
+        return _remembered((*key, content_digest(inv_s, np.array([weight]))), model, operators_block)
 
     def _group_fixed(self, group: _Group) -> np.ndarray:
         """The structure's rows on a group's parts, in order (indices among the fixed rows)."""
@@ -427,12 +427,8 @@ class Stepper:
         modes and residual flexibility, under the forces on that part. The same points and
         forces on the same cached modes give the same rise: a study's cases that differ only in
         what the modes do not see (support heights, say) reuse it (``_RISES``)."""
-        digest = hashlib.blake2b(digest_size=16)
-        for array in (dofs, weights, forces):
-            digest.update(np.ascontiguousarray(array).tobytes())
-            digest.update(repr(array.shape).encode())
         # a part's shapes and residual band come from one cached solution, its frequencies with them
-        key = (tuple((id(m.phi), id(m.band)) for m in self._models), digest.hexdigest(),
+        key = (tuple((id(m.phi), id(m.band)) for m in self._models), content_digest(dofs, weights, forces),
                tuple(part.dof_offset for part in self._parts))
         known = _RISES.pop(key, None)
         if known is not None and all(a.phi is b.phi and a.band is b.band for a, b in zip(known[0], self._models)):
@@ -662,13 +658,6 @@ class Stepper:
                 a[...] = b
         for a, b in zip(self._state[1:], state[1:]):
             a[...] = b
-
-
-def _digest(*arrays: np.ndarray) -> str:
-    digest = hashlib.blake2b(digest_size=16)
-    for array in arrays:
-        digest.update(np.ascontiguousarray(array).tobytes())
-    return digest.hexdigest()
 
 
 def _remembered(key: tuple, model: _PartModel, compute):
